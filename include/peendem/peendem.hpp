@@ -1,0 +1,9 @@
+// peendem/peendem.hpp: the umbrella header. Optional back-ends (file formats, FEM export) are
+// not included here; include them on purpose.
+#pragma once
+
+#include "peendem/core/effective.hpp"
+#include "peendem/core/error.hpp"
+#include "peendem/core/material.hpp"
+#include "peendem/core/particles.hpp"
+#include "peendem/core/time_step.hpp"

@@ -1,0 +1,24 @@
+find_package(doctest REQUIRED)
+
+add_library(peendem_doctest_main STATIC doctest_main.cpp)
+target_link_libraries(peendem_doctest_main PUBLIC doctest::doctest peendem::peendem
+                                                  peendem_project_options)
+
+# One executable per test file, tests/<module>/test_<name>.cpp -> test_<module>_<name>.
+# A test file may need extra libraries; list them in PEENDEM_TEST_LIBS_<module>_<name>.
+file(GLOB_RECURSE PEENDEM_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/test_*.cpp)
+foreach(source IN LISTS PEENDEM_TEST_SOURCES)
+  file(RELATIVE_PATH rel ${CMAKE_CURRENT_SOURCE_DIR} ${source})
+  get_filename_component(module ${rel} DIRECTORY)
+  get_filename_component(stem ${rel} NAME_WE)
+  string(REPLACE "/" "_" module "${module}")
+  string(REGEX REPLACE "^test_" "" stem "${stem}")
+  set(target test_${module}_${stem})
+  add_executable(${target} ${source})
+  target_link_libraries(${target} PRIVATE peendem_doctest_main ${PEENDEM_TEST_LIBS_${module}_${stem}})
+  target_compile_definitions(${target} PRIVATE
+    PEENDEM_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+  add_test(NAME ${module}.${stem} COMMAND ${target})
+endforeach()
+
+add_subdirectory(packaging)

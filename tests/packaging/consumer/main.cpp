@@ -1,0 +1,2 @@
+#include "peendem/peendem.hpp"
+int main() { return 0; }
