@@ -1,0 +1,42 @@
+// peendem/core/lanes.hpp: a three-component vector over any number type S (float, double or an
+// xsimd batch), so one force formula serves the scalar and the SIMD path.
+#pragma once
+
+#include <cmath>
+#include <type_traits>
+
+namespace peendem {
+
+template <class S>
+struct Vec3 {
+  S x, y, z;
+
+  friend Vec3 operator+(const Vec3& a, const Vec3& b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
+  friend Vec3 operator-(const Vec3& a, const Vec3& b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
+  friend Vec3 operator-(const Vec3& a) { return {-a.x, -a.y, -a.z}; }
+  friend Vec3 operator*(const S& s, const Vec3& a) { return {s * a.x, s * a.y, s * a.z}; }
+  friend Vec3 operator*(const Vec3& a, const S& s) { return {s * a.x, s * a.y, s * a.z}; }
+};
+
+template <class S>
+S dot(const Vec3<S>& a, const Vec3<S>& b) {
+  return a.x * b.x + a.y * b.y + a.z * b.z;
+}
+template <class S>
+Vec3<S> cross(const Vec3<S>& a, const Vec3<S>& b) {
+  return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
+}
+
+/// select(mask, a, b) for plain numbers; xsimd provides the batch overload, found by ADL.
+template <class S>
+  requires std::is_arithmetic_v<S>
+S select(bool mask, S a, S b) {
+  return mask ? a : b;
+}
+template <class M, class S>
+Vec3<S> select(const M& mask, const Vec3<S>& a, const Vec3<S>& b) {
+  using peendem::select;
+  return {select(mask, a.x, b.x), select(mask, a.y, b.y), select(mask, a.z, b.z)};
+}
+
+}  // namespace peendem

@@ -1,0 +1,336 @@
+// peendem/integrate/binary_impact.hpp: one impact of a sphere on a wall or on another sphere,
+// integrated with velocity Verlet, either at a fixed global step or as a resolved contact.
+// SI units.
+//
+// Scheme (both modes): kick-drift-kick velocity Verlet for translation and rotation (spheres:
+// orientation is not needed). It is symplectic and time-reversible for the elastic part; the
+// velocity-dependent damping and the tangential spring are evaluated with the half-step
+// velocities, the only velocities the scheme has before the second kick, which keeps it
+// explicit (the scheme is then first order in the damping: what ExactRestitution's map absorbs).
+//
+// Resolved contact (peendem's default): the contact starts exactly at the touch (found
+// ballistically) and takes steps of t_el / N, where t_el is the elastic Hertz duration at the
+// impact's normal speed and N = steps_per_contact. Its dimensionless trajectory is then the same
+// for every impact, so ExactRestitution's map, built for N, makes the delivered normal CoR the
+// prescribed one at any N (restitution_map.hpp). Fixed step: the contact is sampled by the
+// global step, with the touch at a given phase of a step, as EDEM and LIGGGHTS do.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <optional>
+#include <string>
+
+#include "peendem/contact/contact_law.hpp"
+#include "peendem/core/effective.hpp"
+#include "peendem/core/error.hpp"
+#include "peendem/core/time_step.hpp"
+
+namespace peendem {
+
+template <class T = double>
+struct Body {
+  using Vector3 = Eigen::Matrix<T, 3, 1>;
+  Vector3 position = Vector3::Zero();
+  Vector3 velocity = Vector3::Zero();
+  Vector3 angular_velocity = Vector3::Zero();
+  T radius = T(0);
+  T mass = T(0);
+  T inverse_inertia = T(0);
+
+  static Body solid_sphere(T radius, T density) {
+    Body b;
+    b.radius = radius;
+    b.mass = sphere_mass(radius, density);
+    b.inverse_inertia = T(1) / sphere_moment_of_inertia(radius, b.mass);
+    return b;
+  }
+  T kinetic_energy() const {
+    return T(0.5) * mass * velocity.squaredNorm() +
+           T(0.5) * angular_velocity.squaredNorm() / inverse_inertia;
+  }
+};
+
+/// Fixed global step dt; the touch falls at `touch_phase` (0..1) of a step.
+struct FixedStep {
+  double dt;
+  double touch_phase = 0.5;
+};
+/// Resolved contact with N steps per elastic contact duration at the impact speed.
+struct ResolvedContact {
+  int steps_per_contact = 32;
+};
+
+/// Below this many steps per contact explicit Verlet with Hertz damping is not reliably stable
+/// (the linearised Hertz frequency at peak overlap alone needs > 2.0; damping and the overlap
+/// growth it allows need margin): peendem refuses such a step.
+inline constexpr double minimum_stable_steps_per_contact = 4.0;
+
+template <class T = double>
+struct ImpactSetup {
+  Body<T> shot;                   ///< body i
+  std::optional<Body<T>> other;   ///< body j; absent: a flat wall of infinite mass
+  PairProperties<T> pair;         ///< E*, G*, R*, m* of the pair
+  double normal_restitution = 1;
+  double tangential_restitution = 1;
+  double friction = 0;
+  Eigen::Matrix<T, 3, 1> wall_normal = Eigen::Matrix<T, 3, 1>::UnitZ();  ///< wall through origin
+};
+
+template <class T = double>
+struct ImpactResult {
+  using Vector3 = Eigen::Matrix<T, 3, 1>;
+  double cor_normal = 0;        ///< rebound / incoming normal speed (relative)
+  double cor_tangential = 0;    ///< rebound / incoming tangential speed of the centre (signed)
+  double peak_normal_force = 0;  ///< N
+  double max_overlap = 0;        ///< m
+  double contact_duration = 0;   ///< s
+  double contact_dt = 0;         ///< step used inside the contact (s)
+  long steps_in_contact = 0;
+  double kinetic_energy_in = 0, kinetic_energy_out = 0;  ///< J (both bodies)
+  Vector3 rebound_velocity = Vector3::Zero();
+  Vector3 rebound_angular_velocity = Vector3::Zero();
+};
+
+namespace detail {
+
+template <class T, class Law>
+class ImpactPair {
+public:
+  using Vector3 = Eigen::Matrix<T, 3, 1>;
+  ImpactPair(const Law& law, const ImpactSetup<T>& s, int steps_for_map)
+      : law_(law), s_(s), a_(s.shot), b_(s.other.value_or(Body<T>{})) {
+    coeff_ = law.coefficients(s.pair, s.normal_restitution, s.tangential_restitution,
+                              s.friction, steps_for_map);
+  }
+  Body<T>& a() { return a_; }
+  Body<T>& b() { return b_; }
+  bool wall() const { return !s_.other; }
+
+  struct Sample {
+    double overlap, normal_force, approach;
+  };
+
+  /// Geometry of the pair now: overlap, normal (from b to a), arms.
+  void geometry(T& overlap, Vector3& n, T& arm_a, T& arm_b) const {
+    if (wall()) {
+      n = s_.wall_normal;
+      overlap = a_.radius - a_.position.dot(n);
+      arm_a = a_.radius - overlap;
+      arm_b = 0;
+    } else {
+      const Vector3 d = a_.position - b_.position;
+      const T dist = d.norm();
+      n = dist > T(0) ? Vector3(d / dist) : Vector3::UnitZ();
+      overlap = a_.radius + b_.radius - dist;
+      arm_a = a_.radius - overlap / 2;
+      arm_b = b_.radius - overlap / 2;
+    }
+  }
+
+  Vector3 relative_velocity() const { return wall() ? a_.velocity : Vector3(a_.velocity - b_.velocity); }
+
+  /// One kick-drift-kick step of size h; returns the contact's state after it.
+  Sample step(T h) {
+    kick(h / 2);
+    a_.position += h * a_.velocity;
+    if (!wall()) b_.position += h * b_.velocity;
+    force(h);
+    kick(h / 2);
+    return last_;
+  }
+  void drift(T t) {
+    a_.position += t * a_.velocity;
+    if (!wall()) b_.position += t * b_.velocity;
+  }
+  void reset_contact() {
+    history_ = {};
+    fa_.setZero(), ta_.setZero(), tb_.setZero();
+  }
+
+private:
+  void kick(T h) {
+    a_.velocity += h / a_.mass * fa_;
+    a_.angular_velocity += h * a_.inverse_inertia * ta_;
+    if (!wall()) {
+      b_.velocity -= h / b_.mass * fa_;
+      b_.angular_velocity += h * b_.inverse_inertia * tb_;
+    }
+  }
+  void force(T h) {
+    T overlap, arm_a, arm_b;
+    Vector3 n;
+    geometry(overlap, n, arm_a, arm_b);
+    Vector3 vrel = relative_velocity() - (arm_a * a_.angular_velocity).cross(n);
+    if (!wall()) vrel -= (arm_b * b_.angular_velocity).cross(n);
+    const T approach = -vrel.dot(n);
+    if (overlap <= T(0)) {
+      reset_contact();
+      last_ = {double(overlap), 0.0, double(approach)};
+      return;
+    }
+    ContactKinematics<T> kin{overlap, {n.x(), n.y(), n.z()}, {vrel.x(), vrel.y(), vrel.z()}};
+    const auto f = law_.evaluate(coeff_, kin, history_, h);
+    fa_ = Vector3(f.total.x, f.total.y, f.total.z);
+    const Vector3 ft(f.tangential.x, f.tangential.y, f.tangential.z);
+    const Vector3 nxft = n.cross(ft);
+    ta_ = -arm_a * nxft;
+    tb_ = -arm_b * nxft;
+    last_ = {double(overlap), double(f.normal_force), double(approach)};
+  }
+
+  const Law& law_;
+  ImpactSetup<T> s_;
+  Body<T> a_, b_;
+  ContactCoefficients<T> coeff_{};
+  typename Law::template History<T> history_{};
+  Vector3 fa_ = Vector3::Zero(), ta_ = Vector3::Zero(), tb_ = Vector3::Zero();
+  Sample last_{};
+};
+
+/// Vertex of the parabola through three equally spaced samples (refines a sampled maximum).
+inline double parabolic_peak(double ym, double y0, double yp) {
+  const double curvature = ym - 2 * y0 + yp;
+  if (!(curvature < 0)) return y0;
+  const double shift = 0.5 * (ym - yp) / curvature;
+  return y0 - 0.25 * (ym - yp) * shift;
+}
+
+}  // namespace detail
+
+/// Integrates one impact. The setup's bodies are placed at the touch: the shot's surface (or the
+/// two spheres' surfaces) just touching, velocities pointing into the contact.
+template <class T, class Law, class Stepping>
+ImpactResult<T> simulate_impact(const Law& law, const ImpactSetup<T>& setup, Stepping stepping) {
+  using Vector3 = Eigen::Matrix<T, 3, 1>;
+  constexpr bool resolved = std::is_same_v<Stepping, ResolvedContact>;
+
+  // Incoming relative state at the touch.
+  const Vector3 n0 = setup.other ? Vector3((setup.shot.position - setup.other->position).normalized())
+                                 : setup.wall_normal;
+  const Vector3 v_in = setup.other ? Vector3(setup.shot.velocity - setup.other->velocity)
+                                   : setup.shot.velocity;
+  const T vn_in = -v_in.dot(n0);
+  require_positive("normal_speed", double(vn_in));
+  const Vector3 vt_in = v_in + vn_in * n0;
+  const T elastic_duration = T(Law::normal_law::elastic_duration_in_time_scales) *
+                             Law::normal_law::impact_time_scale(law.normal.stiffness(setup.pair),
+                                                                setup.pair.effective_mass, vn_in);
+  T h;
+  int steps_for_map = 0;
+  if constexpr (resolved) {
+    require_in("steps_per_contact", stepping.steps_per_contact, 8, bound::closed, 100000,
+               bound::closed);
+    h = elastic_duration / T(stepping.steps_per_contact);
+    steps_for_map = stepping.steps_per_contact;
+  } else {
+    h = T(stepping.dt);
+    const double limit = double(elastic_duration) / minimum_stable_steps_per_contact;
+    if (!(stepping.dt > 0) || stepping.dt > limit)
+      detail::throw_out_of_range(
+          "dt", detail::format_value(stepping.dt),
+          "(0, " + detail::format_value(limit) + "] s: at least " +
+              detail::format_value(minimum_stable_steps_per_contact) +
+              " steps per contact at this impact speed, or the explicit scheme is unstable");
+    require_in("touch_phase", stepping.touch_phase, 0.0, bound::closed, 1.0, bound::open);
+  }
+
+  detail::ImpactPair<T, Law> pair(law, setup, steps_for_map);
+  ImpactResult<T> r;
+  r.kinetic_energy_in = setup.shot.kinetic_energy() + (setup.other ? setup.other->kinetic_energy() : 0);
+  r.contact_dt = double(h);
+  // Fixed step: back off so that the touch falls at touch_phase of the first step.
+  T lead = 0;
+  if constexpr (!resolved) lead = T(stepping.touch_phase) * h;
+  pair.drift(-lead);
+
+  double prev_force = 0, prev2_force = 0, peak_force = 0, peak_force_refined = 0;
+  double prev_overlap = 0, prev2_overlap = 0, peak_overlap = 0, peak_overlap_refined = 0;
+  double end_time = 0;
+  const long max_steps = 100000L + long(100 * elastic_duration / h);
+  long k = 0;
+  bool in_contact = false;
+  for (; k < max_steps; ++k) {
+    const auto s = pair.step(h);
+    if (!std::isfinite(s.overlap) || !std::isfinite(s.normal_force))
+      throw simulation_error("impact: non-finite overlap or force at contact step " +
+                             std::to_string(k));
+    if (s.overlap > 0) in_contact = true;
+    // Refine the sampled maxima when the sample before was the largest so far.
+    if (k >= 1 && prev_force >= peak_force && prev_force >= s.normal_force) {
+      peak_force = prev_force;
+      peak_force_refined = detail::parabolic_peak(prev2_force, prev_force, s.normal_force);
+    }
+    if (k >= 1 && prev_overlap >= peak_overlap && prev_overlap >= s.overlap) {
+      peak_overlap = prev_overlap;
+      peak_overlap_refined = detail::parabolic_peak(prev2_overlap, prev_overlap, s.overlap);
+    }
+    const bool ended = in_contact && s.approach < 0 &&
+                       (s.overlap <= 0 || (law.damping.no_tension && s.normal_force <= 0));
+    if (ended) {
+      // End of contact inside this step, by linear interpolation of what crossed zero.
+      const double now = (k + 1) * double(h) - double(lead);
+      const bool by_overlap = s.overlap <= 0;
+      const double before = by_overlap ? prev_overlap : prev_force;
+      const double after = by_overlap ? s.overlap : s.normal_force;
+      const double frac = before > after ? before / (before - after) : 1.0;
+      end_time = now - double(h) * (1 - std::clamp(frac, 0.0, 1.0));
+      r.steps_in_contact = k + 1;
+      break;
+    }
+    prev2_force = prev_force, prev_force = s.normal_force;
+    prev2_overlap = prev_overlap, prev_overlap = s.overlap;
+  }
+  if (k == max_steps) throw simulation_error("impact: contact did not end within the step budget");
+
+  r.peak_normal_force = std::max(peak_force, peak_force_refined);
+  r.max_overlap = std::max(peak_overlap, peak_overlap_refined);
+  r.contact_duration = end_time;
+  const Vector3 v_out = pair.wall() ? pair.a().velocity : Vector3(pair.a().velocity - pair.b().velocity);
+  r.cor_normal = double(v_out.dot(n0) / vn_in);
+  const T vt_norm = vt_in.norm();
+  r.cor_tangential = vt_norm > T(0) ? double((v_out + (-v_out.dot(n0)) * n0).dot(vt_in) / (vt_norm * vt_norm))
+                                    : 0.0;
+  r.rebound_velocity = pair.a().velocity;
+  r.rebound_angular_velocity = pair.a().angular_velocity;
+  r.kinetic_energy_out = pair.a().kinetic_energy() + (pair.wall() ? 0 : pair.b().kinetic_energy());
+  return r;
+}
+
+/// The shot (and partner) placed at the touch for an impact at `speed` with angle of attack
+/// `angle_deg` (90 = normal), against a wall (other absent) or an identical-material sphere
+/// whose relative velocity is `speed`.
+template <class T>
+ImpactSetup<T> impact_at_touch(Body<T> shot, std::optional<Body<T>> other, const PairProperties<T>& pair,
+                               double speed, double angle_deg, double normal_restitution,
+                               double tangential_restitution, double friction) {
+  require_positive("velocity", speed);
+  require_in("angle", angle_deg, 0.0, bound::open, 90.0, bound::closed);
+  require_restitution("restitution", normal_restitution);
+  require_restitution("tangential_restitution", tangential_restitution);
+  require_non_negative("friction", friction);
+  const double a = angle_deg * std::numbers::pi / 180;
+  const Eigen::Matrix<T, 3, 1> v_rel(T(speed * std::cos(a)), 0, T(-speed * std::sin(a)));
+  ImpactSetup<T> s;
+  s.pair = pair;
+  s.normal_restitution = normal_restitution;
+  s.tangential_restitution = tangential_restitution;
+  s.friction = friction;
+  if (other) {
+    const T total = shot.mass + other->mass;
+    other->position.setZero();
+    shot.position = Eigen::Matrix<T, 3, 1>(0, 0, shot.radius + other->radius);
+    shot.velocity = v_rel * (other->mass / total);
+    other->velocity = -v_rel * (shot.mass / total);
+    s.other = other;
+  } else {
+    shot.position = Eigen::Matrix<T, 3, 1>(0, 0, shot.radius);
+    shot.velocity = v_rel;
+  }
+  s.shot = shot;
+  return s;
+}
+
+}  // namespace peendem
