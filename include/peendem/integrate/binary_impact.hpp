@@ -61,6 +61,12 @@ struct FixedStep {
 /// Resolved contact with N steps per elastic contact duration at the impact speed.
 struct ResolvedContact {
   int steps_per_contact = 32;
+
+  /// Never coarser than the global step dt would sample a contact of elastic duration t_el.
+  static ResolvedContact for_step(double dt, double elastic_duration, int min_steps = 32) {
+    require_positive("dt", dt);
+    return {std::max(min_steps, static_cast<int>(std::ceil(elastic_duration / dt)))};
+  }
 };
 
 /// Below this many steps per contact explicit Verlet with Hertz damping is not reliably stable
@@ -118,7 +124,7 @@ public:
     if (wall()) {
       n = s_.wall_normal;
       overlap = a_.radius - a_.position.dot(n);
-      arm_a = a_.radius - overlap;
+      arm_a = a_.radius - overlap / 2;  // the contact plane halves the overlap, as between spheres
       arm_b = 0;
     } else {
       const Vector3 d = a_.position - b_.position;
@@ -289,10 +295,16 @@ ImpactResult<T> simulate_impact(const Law& law, const ImpactSetup<T>& setup, Ste
   r.max_overlap = std::max(peak_overlap, peak_overlap_refined);
   r.contact_duration = end_time;
   const Vector3 v_out = pair.wall() ? pair.a().velocity : Vector3(pair.a().velocity - pair.b().velocity);
-  r.cor_normal = double(v_out.dot(n0) / vn_in);
+  // Between two spheres the line of centres turns during an oblique contact: the rebound is
+  // measured along the normal at separation, the incoming speed along the normal at the touch.
+  Vector3 n_end;
+  T overlap_end, arm_a, arm_b;
+  pair.geometry(overlap_end, n_end, arm_a, arm_b);
+  const T vn_out = v_out.dot(n_end);
+  r.cor_normal = double(vn_out / vn_in);
   const T vt_norm = vt_in.norm();
-  r.cor_tangential = vt_norm > T(0) ? double((v_out + (-v_out.dot(n0)) * n0).dot(vt_in) / (vt_norm * vt_norm))
-                                    : 0.0;
+  const Vector3 t_in = vt_norm > T(0) ? Vector3(vt_in / vt_norm) : Vector3::Zero();
+  r.cor_tangential = vt_norm > T(0) ? double((v_out - vn_out * n_end).dot(t_in) / vt_norm) : 0.0;
   r.rebound_velocity = pair.a().velocity;
   r.rebound_angular_velocity = pair.a().angular_velocity;
   r.kinetic_energy_out = pair.a().kinetic_energy() + (pair.wall() ? 0 : pair.b().kinetic_energy());

@@ -1,0 +1,107 @@
+// The alpha -> e map: continuous limit against validation.md (Tsuji recipe with and without
+// tension), against an independent fine integration, and its inverse.
+#include <doctest/doctest.h>
+
+#include <cmath>
+
+#include "peendem/contact/damping.hpp"
+#include "peendem/contact/normal.hpp"
+
+using namespace peendem;
+
+namespace {
+// Independent check: classic RK4 on D'' = -(D^1.5 + alpha D^0.25 D'), tiny fixed step.
+double rk4_rebound(double alpha, bool no_tension) {
+  auto acc = [&](double d, double v) {
+    if (d <= 0) return 0.0;
+    double f = d * std::sqrt(d) + alpha * std::sqrt(std::sqrt(d)) * v;
+    return (no_tension && f < 0) ? 0.0 : -f;
+  };
+  const double h = 2e-5;
+  double d = 0, v = 1;
+  for (int i = 0; i < 2000000; ++i) {
+    const double k1d = v, k1v = acc(d, v);
+    const double k2d = v + 0.5 * h * k1v, k2v = acc(d + 0.5 * h * k1d, v + 0.5 * h * k1v);
+    const double k3d = v + 0.5 * h * k2v, k3v = acc(d + 0.5 * h * k2d, v + 0.5 * h * k2v);
+    const double k4d = v + h * k3v, k4v = acc(d + h * k3d, v + h * k3v);
+    d += h / 6 * (k1d + 2 * k2d + 2 * k3d + k4d);
+    v += h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v);
+    if (v < 0 && (d <= 0 || (no_tension && acc(d, v) >= 0))) break;
+  }
+  return -v;
+}
+}  // namespace
+
+TEST_CASE("Tsuji's recipe in continuous time reproduces validation.md's table") {
+  // prescribed e -> achieved with tension allowed, achieved with force kept >= 0
+  struct Row {
+    double e, tension, no_tension;
+  };
+  const Row rows[] = {{0.1, 0.100, 0.253}, {0.2, 0.200, 0.325}, {0.3, 0.300, 0.397},
+                      {0.4, 0.400, 0.472}, {0.5, 0.500, 0.550}, {0.7, 0.700, 0.718},
+                      {0.9, 0.900, 0.902}};
+  const auto& with_tension = RestitutionMap::cached<HertzNormal>(false, 0);
+  const auto& without = RestitutionMap::cached<HertzNormal>(true, 0);
+  for (const auto& row : rows) {
+    CAPTURE(row.e);
+    const double alpha = TsujiDamping{}.alpha<HertzNormal>(row.e);
+    CHECK(with_tension.restitution(alpha) == doctest::Approx(row.tension).epsilon(2e-3));
+    CHECK(without.restitution(alpha) == doctest::Approx(row.no_tension).epsilon(2e-3));
+  }
+}
+
+TEST_CASE("continuous map agrees with an independent RK4 integration") {
+  for (bool no_tension : {false, true}) {
+    const auto& map = RestitutionMap::cached<HertzNormal>(no_tension, 0);
+    for (double alpha : {0.05, 0.3, 0.8, 1.5, 4.0}) {
+      CAPTURE(no_tension);
+      CAPTURE(alpha);
+      const double reference = rk4_rebound(alpha, no_tension);
+      if (reference < map.min_restitution()) continue;
+      CHECK(map.restitution(alpha) == doctest::Approx(reference).epsilon(1e-3));
+    }
+  }
+}
+
+TEST_CASE("inverse map: the alpha it returns delivers the CoR asked for") {
+  for (bool no_tension : {false, true})
+    for (int steps : {0, 13, 32, 100}) {
+      const auto& map = RestitutionMap::cached<HertzNormal>(no_tension, steps);
+      for (double e : {0.01, 0.05, 0.1, 0.2, 0.396, 0.5, 0.763, 0.9, 0.99, 0.999}) {
+        CAPTURE(no_tension);
+        CAPTURE(steps);
+        CAPTURE(e);
+        if (steps == 13 && e < map.min_restitution()) {  // too coarse to damp that much
+          CHECK_THROWS_AS(map.alpha(e), peendem::invalid_argument);
+          continue;
+        }
+        const double alpha = map.alpha(e);
+        const double delivered =
+            steps > 0 ? dimensionless_rebound<HertzNormal>(alpha, no_tension, steps)
+                      : 2 * dimensionless_rebound<HertzNormal>(alpha, no_tension, 8192) -
+                            dimensionless_rebound<HertzNormal>(alpha, no_tension, 4096);
+        CHECK(delivered == doctest::Approx(e).epsilon(steps > 0 ? 2e-4 : 1e-3));
+      }
+    }
+}
+
+TEST_CASE("linear law: map with tension equals the closed form e = exp(-pi zeta / sqrt(1-zeta^2))") {
+  const auto& map = RestitutionMap::cached<LinearNormal>(false, 0);
+  for (double e : {0.1, 0.4, 0.8}) {
+    const double alpha = map.alpha(e);  // alpha = 2 zeta
+    const double zeta = alpha / 2;
+    CHECK(std::exp(-std::numbers::pi * zeta / std::sqrt(1 - zeta * zeta)) ==
+          doctest::Approx(e).epsilon(1e-3));
+  }
+}
+
+TEST_CASE("restitution outside (0, 1] or below the map's reach is rejected by name") {
+  const ExactRestitution exact;
+  CHECK_THROWS_WITH_AS(exact.alpha<HertzNormal>(0.0), doctest::Contains("restitution"),
+                       peendem::invalid_argument);
+  CHECK_THROWS_WITH_AS(exact.alpha<HertzNormal>(1.2), doctest::Contains("(0, 1]"),
+                       peendem::invalid_argument);
+  CHECK_THROWS_AS(exact.alpha<HertzNormal>(1e-5, 32), peendem::invalid_argument);
+  CHECK_THROWS_AS(TsujiDamping{}.alpha<HertzNormal>(-0.1), peendem::invalid_argument);
+  CHECK(exact.alpha<HertzNormal>(1.0) == doctest::Approx(0.0));
+}
