@@ -61,4 +61,9 @@ if(PEENDEM_BUILD_BENCHMARKS)
 endif()
 if(PEENDEM_BUILD_EXAMPLES)
   add_subdirectory(examples)
+  # `cmake --workflow --preset demo` builds and runs the main example: the shot-peening scene
+  # when it is there, else the single-impact example.
+  if(NOT TARGET demo AND TARGET single_impact)
+    add_custom_target(demo COMMAND single_impact DEPENDS single_impact VERBATIM)
+  endif()
 endif()

@@ -1,12 +1,13 @@
 # Each benchmark lives in benchmarks/<name>/ with its own CMakeLists.txt; a benchmark that
-# should run in `cmake --workflow --preset bench` appends its command to the `bench` target with
-# peendem_add_bench(<target> [args...]).
+# should run in `cmake --workflow --preset bench` registers its command with
+# peendem_add_bench(<target> [args...]); the `bench` target runs them in order.
 find_package(benchmark REQUIRED)
-add_custom_target(bench)
+set_property(GLOBAL PROPERTY PEENDEM_BENCH_COMMANDS "")
+set_property(GLOBAL PROPERTY PEENDEM_BENCH_TARGETS "")
 function(peendem_add_bench target)
-  add_custom_command(TARGET bench POST_BUILD COMMAND $<TARGET_FILE:${target}> ${ARGN}
-                     WORKING_DIRECTORY ${CMAKE_BINARY_DIR} VERBATIM)
-  add_dependencies(bench ${target})
+  set(cmd COMMAND $<TARGET_FILE:${target}> ${ARGN})
+  set_property(GLOBAL APPEND PROPERTY PEENDEM_BENCH_COMMANDS ${cmd})
+  set_property(GLOBAL APPEND PROPERTY PEENDEM_BENCH_TARGETS ${target})
 endfunction()
 file(GLOB PEENDEM_BENCH_DIRS LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/*)
 foreach(dir IN LISTS PEENDEM_BENCH_DIRS)
@@ -14,3 +15,9 @@ foreach(dir IN LISTS PEENDEM_BENCH_DIRS)
     add_subdirectory(${dir})
   endif()
 endforeach()
+get_property(commands GLOBAL PROPERTY PEENDEM_BENCH_COMMANDS)
+get_property(targets GLOBAL PROPERTY PEENDEM_BENCH_TARGETS)
+add_custom_target(bench ${commands} WORKING_DIRECTORY ${CMAKE_BINARY_DIR} VERBATIM)
+if(targets)
+  add_dependencies(bench ${targets})
+endif()

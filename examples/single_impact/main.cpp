@@ -24,7 +24,7 @@ struct Options {
   bool no_tension = false;
   double dt_fraction = 0.2;
   std::string stepping = "resolved";
-  int steps_per_contact = 32;
+  int steps_per_contact = 64;
   double touch_phase = 0.5;
   bool json = false;
 };

@@ -60,10 +60,10 @@ struct FixedStep {
 };
 /// Resolved contact with N steps per elastic contact duration at the impact speed.
 struct ResolvedContact {
-  int steps_per_contact = 32;
+  int steps_per_contact = 64;
 
   /// Never coarser than the global step dt would sample a contact of elastic duration t_el.
-  static ResolvedContact for_step(double dt, double elastic_duration, int min_steps = 32) {
+  static ResolvedContact for_step(double dt, double elastic_duration, int min_steps = 64) {
     require_positive("dt", dt);
     return {std::max(min_steps, static_cast<int>(std::ceil(elastic_duration / dt)))};
   }

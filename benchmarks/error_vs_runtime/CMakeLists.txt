@@ -1,0 +1,3 @@
+add_executable(error_vs_runtime main.cpp)
+target_link_libraries(error_vs_runtime PRIVATE peendem::peendem peendem_project_options)
+peendem_add_bench(error_vs_runtime)
