@@ -1,0 +1,570 @@
+// peendem/contact/pair_loop.hpp: the pair-force loop. Over a list of candidate pairs (i, j) it
+// evaluates any ContactLaw, in xsimd batches or one pair at a time, and adds the forces and
+// torques to the particles. SI units (m, m/s, rad/s, N, N m, s).
+//
+// One text serves both paths: detail::pair_block<S> builds ContactKinematics<S> for S = T (one
+// pair) or S = xsimd::batch<T, Arch> (a batch of pairs) and calls the law's evaluate<S>; the
+// batch path differs only in how lanes are loaded and stored. Per pair, as in
+// integrate/binary_impact.hpp:
+//   n = (x_i - x_j) / |x_i - x_j|  (+z when the centres coincide)   delta = r_i + r_j - |x_i - x_j|
+//   a_i = r_i - delta/2, a_j = r_j - delta/2   (lever arms of the contact point)
+//   v = v_i - v_j - (a_i w_i + a_j w_j) x n     (velocity of i's contact point relative to j's)
+//   F_i = F, F_j = -F,  T_i = -a_i (n x F_t),  T_j = -a_j (n x F_t)
+// Pairs with delta <= 0 exert nothing and their history is reset to zero.
+//
+// Gathers are scalar loads into an aligned lane buffer then one aligned load (faster than
+// hardware gathers on the machines measured, benchmarks/contact_kernels/RESULTS.md).
+// Accumulation is conflict-free by construction: each batch's results are added to the
+// particles by a scalar pass over its lanes in pair order, so the sums are made in the same
+// order as the scalar loop's and are deterministic.
+//
+// The particles are reached through the ParticleAccess concept, so a host solver's own arrays
+// (any layout) are used in place; ParticleStore is one model (StoreAccess), StridedParticles
+// covers array-of-structs and structure-of-arrays hosts.
+#pragma once
+
+#include <concepts>
+#include <cstddef>
+#include <cstdint>
+#include <type_traits>
+#include <xsimd/xsimd.hpp>
+
+#include "peendem/contact/contact_law.hpp"
+#include "peendem/core/error.hpp"
+#include "peendem/core/lanes.hpp"
+#include "peendem/core/particles.hpp"
+
+// GCC 12 flags its own _mm512_sqrt_pd (an intentionally undefined pass-through operand) as
+// uninitialised when inlined here; the warning is spurious.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
+
+namespace peendem {
+
+// ---------------------------------------------------------------------------------------------
+// Particle access
+
+/// What the pair loop needs from a particle container: per-index reads of position, velocity,
+/// angular velocity and radius, and accumulation of force and torque.
+template <class A>
+concept ParticleAccess = requires(A& a, const A& ca, std::size_t i,
+                                  const Vec3<typename A::scalar_type>& v) {
+  typename A::scalar_type;
+  { ca.position(i) } -> std::same_as<Vec3<typename A::scalar_type>>;
+  { ca.velocity(i) } -> std::same_as<Vec3<typename A::scalar_type>>;
+  { ca.angular_velocity(i) } -> std::same_as<Vec3<typename A::scalar_type>>;
+  { ca.radius(i) } -> std::convertible_to<typename A::scalar_type>;
+  a.add_force(i, v);
+  a.add_torque(i, v);
+};
+
+/// ParticleStore as a ParticleAccess (pointers taken at construction: do not add or remove
+/// particles while it is in use).
+template <class T>
+class StoreAccess {
+public:
+  using scalar_type = T;
+  explicit StoreAccess(ParticleStore<T>& s)
+      : x_{s.position.x(), s.position.y(), s.position.z()},
+        v_{s.velocity.x(), s.velocity.y(), s.velocity.z()},
+        w_{s.angular_velocity.x(), s.angular_velocity.y(), s.angular_velocity.z()},
+        f_{s.force.x(), s.force.y(), s.force.z()},
+        t_{s.torque.x(), s.torque.y(), s.torque.z()},
+        r_(s.radius()) {}
+
+  Vec3<T> position(std::size_t i) const noexcept { return {x_[0][i], x_[1][i], x_[2][i]}; }
+  Vec3<T> velocity(std::size_t i) const noexcept { return {v_[0][i], v_[1][i], v_[2][i]}; }
+  Vec3<T> angular_velocity(std::size_t i) const noexcept { return {w_[0][i], w_[1][i], w_[2][i]}; }
+  T radius(std::size_t i) const noexcept { return r_[i]; }
+  void add_force(std::size_t i, const Vec3<T>& f) noexcept {
+    f_[0][i] += f.x, f_[1][i] += f.y, f_[2][i] += f.z;
+  }
+  void add_torque(std::size_t i, const Vec3<T>& t) noexcept {
+    t_[0][i] += t.x, t_[1][i] += t.y, t_[2][i] += t.z;
+  }
+
+private:
+  const T* x_[3];
+  const T* v_[3];
+  const T* w_[3];
+  T* f_[3];
+  T* t_[3];
+  const T* r_;
+};
+
+/// One number per particle at `base + i * stride_bytes`.
+template <class T>
+struct StridedScalar {
+  T* base = nullptr;
+  std::ptrdiff_t stride_bytes = sizeof(T);
+  T& operator[](std::size_t i) const noexcept {
+    using byte = std::conditional_t<std::is_const_v<T>, const char, char>;
+    return *reinterpret_cast<T*>(reinterpret_cast<byte*>(base) +
+                                 static_cast<std::ptrdiff_t>(i) * stride_bytes);
+  }
+};
+
+/// Three components per particle, each its own StridedScalar.
+template <class T>
+struct StridedVec3 {
+  StridedScalar<T> x, y, z;
+  Vec3<std::remove_const_t<T>> get(std::size_t i) const noexcept { return {x[i], y[i], z[i]}; }
+  void add(std::size_t i, const Vec3<std::remove_const_t<T>>& v) const noexcept {
+    x[i] += v.x, y[i] += v.y, z[i] += v.z;
+  }
+};
+
+/// xyz stored together (array of structs): components at xyz, xyz+1, xyz+2, next particle
+/// `stride_bytes` further.
+template <class T>
+StridedVec3<T> interleaved_vec3(T* xyz, std::ptrdiff_t stride_bytes) noexcept {
+  return {{xyz, stride_bytes}, {xyz + 1, stride_bytes}, {xyz + 2, stride_bytes}};
+}
+/// One array per component (structure of arrays).
+template <class T>
+StridedVec3<T> separate_vec3(T* x, T* y, T* z) noexcept {
+  return {{x, sizeof(T)}, {y, sizeof(T)}, {z, sizeof(T)}};
+}
+
+/// A host's particle arrays, any strides, used in place.
+template <class T>
+struct StridedParticles {
+  using scalar_type = T;
+  StridedVec3<const T> positions, velocities, angular_velocities;
+  StridedScalar<const T> radii;
+  StridedVec3<T> forces, torques;
+
+  Vec3<T> position(std::size_t i) const noexcept { return positions.get(i); }
+  Vec3<T> velocity(std::size_t i) const noexcept { return velocities.get(i); }
+  Vec3<T> angular_velocity(std::size_t i) const noexcept { return angular_velocities.get(i); }
+  T radius(std::size_t i) const noexcept { return radii[i]; }
+  void add_force(std::size_t i, const Vec3<T>& f) const noexcept { forces.add(i, f); }
+  void add_torque(std::size_t i, const Vec3<T>& t) const noexcept { torques.add(i, t); }
+};
+
+static_assert(ParticleAccess<StoreAccess<double>>);
+static_assert(ParticleAccess<StridedParticles<float>>);
+
+// ---------------------------------------------------------------------------------------------
+// Pairs, history, per-pair results
+
+/// Candidate pairs as two parallel index arrays (i-major order is fastest, any order is valid).
+struct PairList {
+  const std::uint32_t* first = nullptr;
+  const std::uint32_t* second = nullptr;
+  std::size_t size = 0;
+};
+/// From any pair source with first_data(), second_data() and size() (spatial's PairView).
+template <class P>
+  requires requires(const P& p) {
+    { p.first_data() } -> std::convertible_to<const std::uint32_t*>;
+    { p.second_data() } -> std::convertible_to<const std::uint32_t*>;
+    { p.size() } -> std::convertible_to<std::size_t>;
+  }
+PairList pair_list(const P& p) {
+  return {p.first_data(), p.second_data(), p.size()};
+}
+
+/// How a tangential law's History<S> maps to scalar slots stored per pair. Specialise it for a
+/// new tangential law with history.
+template <class Tangential>
+struct HistorySlots;
+
+template <>
+struct HistorySlots<NoTangential> {
+  static constexpr int count = 0;
+  template <class S>
+  static NoTangential::History<S> from_slots(const S*) {
+    return {};
+  }
+  template <class S>
+  static void to_slots(const NoTangential::History<S>&, S*) {}
+};
+
+template <>
+struct HistorySlots<MindlinTangential> {
+  static constexpr int count = 3;  // spring x, y, z (m)
+  template <class S>
+  static MindlinTangential::History<S> from_slots(const S* s) {
+    return {{s[0], s[1], s[2]}};
+  }
+  template <class S>
+  static void to_slots(const MindlinTangential::History<S>& h, S* s) {
+    s[0] = h.spring.x, s[1] = h.spring.y, s[2] = h.spring.z;
+  }
+};
+
+/// Per-pair history of a tangential law, slot-major (slot s of pair k at slot(s)[k]), indexed by
+/// the pair's position in the list. The host keeps it in step with its pair list (e.g. with
+/// spatial's match_pairs across rebuilds); new pairs start at zero.
+template <class T, class Tangential>
+class PairHistory {
+public:
+  static constexpr int slot_count = HistorySlots<Tangential>::count;
+
+  PairHistory() = default;
+  explicit PairHistory(std::size_t pairs) { resize(pairs); }
+
+  /// Holds `pairs` pairs, all at zero history.
+  void resize(std::size_t pairs) {
+    size_ = pairs;
+    capacity_ = (pairs + 15) / 16 * 16;  // keeps each slot 64-byte aligned
+    data_.assign(static_cast<std::size_t>(slot_count) * capacity_, T(0));
+  }
+  [[nodiscard]] std::size_t size() const noexcept { return size_; }
+  T* slot(int s) noexcept { return data_.data() + static_cast<std::size_t>(s) * capacity_; }
+  const T* slot(int s) const noexcept {
+    return data_.data() + static_cast<std::size_t>(s) * capacity_;
+  }
+  /// History of pair k.
+  typename Tangential::template History<T> get(std::size_t k) const {
+    T values[slot_count > 0 ? slot_count : 1];
+    for (int s = 0; s < slot_count; ++s) values[s] = slot(s)[k];
+    return HistorySlots<Tangential>::from_slots(values);
+  }
+
+private:
+  aligned_vector<T> data_;
+  std::size_t capacity_ = 0;
+  std::size_t size_ = 0;
+};
+
+/// Per-pair results, component-major: force on i (j gets -force), torque on i, torque on j.
+template <class T>
+struct PairForces {
+  aligned_vector<T> force[3], torque_first[3], torque_second[3];
+  void resize(std::size_t pairs) {
+    for (int c = 0; c < 3; ++c) {
+      force[c].assign(pairs, T(0));
+      torque_first[c].assign(pairs, T(0));
+      torque_second[c].assign(pairs, T(0));
+    }
+  }
+  [[nodiscard]] std::size_t size() const noexcept { return force[0].size(); }
+};
+
+// ---------------------------------------------------------------------------------------------
+// Lanes
+
+/// One pair at a time (S = T).
+struct scalar_lanes {};
+/// xsimd batches of the given architecture (compiled for it: see RESULTS.md for dispatch).
+template <class Arch = xsimd::default_arch>
+struct simd_lanes {};
+
+namespace detail {
+
+template <class Lanes, class T>
+struct lane_type;
+template <class T>
+struct lane_type<scalar_lanes, T> {
+  using type = T;
+};
+template <class Arch, class T>
+struct lane_type<simd_lanes<Arch>, T> {
+  using type = xsimd::batch<T, Arch>;
+};
+
+template <class S>
+struct lane_io {
+  static constexpr std::size_t width = 1;
+  static S load(const S* p) noexcept { return *p; }
+  static void store(S* p, const S& v) noexcept { *p = v; }
+};
+template <class T, class A>
+struct lane_io<xsimd::batch<T, A>> {
+  using B = xsimd::batch<T, A>;
+  static constexpr std::size_t width = B::size;
+  static B load(const T* p) noexcept { return B::load_aligned(p); }
+  static void store(T* p, const B& v) noexcept { v.store_aligned(p); }
+};
+
+template <class S, class T>
+ContactCoefficients<S> broadcast(const ContactCoefficients<T>& c) {
+  return {S(c.stiffness),      S(c.sqrt_mass_stiffness), S(c.normal_damping),
+          S(c.shear_stiffness_factor), S(c.effective_mass), S(c.tangential_damping),
+          S(c.friction)};
+}
+
+/// Lane buffers of one block of W pairs.
+template <class T, std::size_t W>
+struct BlockInput {
+  alignas(64) T xi[3][W], xj[3][W], vi[3][W], vj[3][W], wi[3][W], wj[3][W], ri[W], rj[W];
+};
+template <class T, std::size_t W>
+struct BlockOutput {
+  alignas(64) T force[3][W], torque_i[3][W], torque_j[3][W];
+};
+
+template <class Law>
+struct law_needs {
+  using Tangential = typename Law::tangential_law;
+  /// Rotation enters only the tangential part ((w x n) . n = 0), velocity only damping and it.
+  static constexpr bool tangential = !std::is_same_v<Tangential, NoTangential>;
+  static constexpr bool velocity = Law::damping_rule::damped || tangential;
+};
+
+/// Loads lanes [0, count) of the block from the particles; lanes beyond count get zero radius
+/// at the origin, so they compute delta = 0 (not in contact) and stay finite.
+template <class Law, class T, std::size_t W, class Access>
+void gather_block(const Access& p, const std::uint32_t* first, const std::uint32_t* second,
+                  std::size_t count, BlockInput<T, W>& in) {
+  using need = law_needs<Law>;
+  auto put = [](T (&dst)[3][W], std::size_t l, const Vec3<T>& v) {
+    dst[0][l] = v.x, dst[1][l] = v.y, dst[2][l] = v.z;
+  };
+  for (std::size_t l = 0; l < count; ++l) {
+    const std::size_t i = first[l], j = second[l];
+    put(in.xi, l, p.position(i));
+    put(in.xj, l, p.position(j));
+    in.ri[l] = p.radius(i);
+    in.rj[l] = p.radius(j);
+    if constexpr (need::velocity) {
+      put(in.vi, l, p.velocity(i));
+      put(in.vj, l, p.velocity(j));
+    }
+    if constexpr (need::tangential) {
+      put(in.wi, l, p.angular_velocity(i));
+      put(in.wj, l, p.angular_velocity(j));
+    }
+  }
+  const Vec3<T> zero{T(0), T(0), T(0)};
+  for (std::size_t l = count; l < W; ++l) {
+    put(in.xi, l, zero), put(in.xj, l, zero), put(in.vi, l, zero), put(in.vj, l, zero);
+    put(in.wi, l, zero), put(in.wj, l, zero);
+    in.ri[l] = in.rj[l] = T(0);
+  }
+}
+
+/// The physics of a block of pairs, written once over S (T or a batch).
+template <class S, class Law, class T, std::size_t W>
+void pair_block(const Law& law, const ContactCoefficients<S>& c, const BlockInput<T, W>& in,
+                typename Law::template History<S>& history, S dt, BlockOutput<T, W>& out) {
+  using io = lane_io<S>;
+  using need = law_needs<Law>;
+  using std::sqrt;
+  auto load3 = [](const T (&a)[3][W]) {
+    return Vec3<S>{io::load(a[0]), io::load(a[1]), io::load(a[2])};
+  };
+  auto store3 = [](T (&a)[3][W], const Vec3<S>& v) {
+    io::store(a[0], v.x), io::store(a[1], v.y), io::store(a[2], v.z);
+  };
+  const S zero(0), one(1);
+  const Vec3<S> zero3{zero, zero, zero};
+
+  const Vec3<S> d = load3(in.xi) - load3(in.xj);
+  const S dist = sqrt(dot(d, d));
+  const auto apart = dist > zero;
+  const S inv_dist = one / select(apart, dist, one);
+  const Vec3<S> n = select(apart, inv_dist * d, Vec3<S>{zero, zero, one});
+  const S ri = io::load(in.ri), rj = io::load(in.rj);
+  const S overlap = ri + rj - dist;
+  const auto touching = overlap > zero;
+
+  Vec3<S> v = zero3;
+  if constexpr (need::velocity) v = load3(in.vi) - load3(in.vj);
+  S arm_i = zero, arm_j = zero;
+  if constexpr (need::tangential) {
+    arm_i = ri - S(0.5) * overlap;
+    arm_j = rj - S(0.5) * overlap;
+    v = v - cross(arm_i * load3(in.wi) + arm_j * load3(in.wj), n);
+  }
+  const ContactKinematics<S> kin{overlap, n, v};
+  const auto f = law.evaluate(c, kin, history, dt);
+  store3(out.force, select(touching, f.total, zero3));
+  if constexpr (need::tangential) {
+    const Vec3<S> n_x_ft = cross(n, select(touching, f.tangential, zero3));
+    store3(out.torque_i, -arm_i * n_x_ft);
+    store3(out.torque_j, -arm_j * n_x_ft);
+  }
+  if constexpr (Law::needs_history) {
+    using slots = HistorySlots<typename Law::tangential_law>;
+    S h[slots::count];
+    slots::to_slots(history, h);
+    for (auto& x : h) x = select(touching, x, zero);
+    history = slots::from_slots(static_cast<const S*>(h));
+  }
+}
+
+/// Reads (and after pair_block writes) the history of pairs [k, k + count).
+template <class S, class Law, class T, class H>
+struct BlockHistory {
+  using slots = HistorySlots<typename Law::tangential_law>;
+  using io = lane_io<S>;
+  static constexpr std::size_t W = io::width;
+
+  static typename Law::template History<S> load(const H& h, std::size_t k, std::size_t count) {
+    if constexpr (!Law::needs_history) {
+      return {};
+    } else {
+      S s[slots::count];
+      for (int q = 0; q < slots::count; ++q) {
+        const T* src = h.slot(q) + k;
+        if constexpr (W == 1) {
+          s[q] = *src;
+        } else if (count == W) {
+          s[q] = S::load_unaligned(src);
+        } else {
+          alignas(64) T buf[W] = {};
+          for (std::size_t l = 0; l < count; ++l) buf[l] = src[l];
+          s[q] = S::load_aligned(buf);
+        }
+      }
+      return slots::from_slots(static_cast<const S*>(s));
+    }
+  }
+  static void store(H& h, std::size_t k, std::size_t count,
+                    const typename Law::template History<S>& value) {
+    if constexpr (Law::needs_history) {
+      S s[slots::count];
+      slots::to_slots(value, s);
+      for (int q = 0; q < slots::count; ++q) {
+        T* dst = h.slot(q) + k;
+        if constexpr (W == 1) {
+          *dst = s[q];
+        } else if (count == W) {
+          s[q].store_unaligned(dst);
+        } else {
+          alignas(64) T buf[W];
+          s[q].store_aligned(buf);
+          for (std::size_t l = 0; l < count; ++l) dst[l] = buf[l];
+        }
+      }
+    }
+  }
+};
+
+/// The loop: for each block of W pairs, gather, evaluate, then hand the block's results to
+/// `emit(k, count, out)`.
+template <class Lanes, class Law, class T, class Access, class H, class Emit>
+void pair_loop(const Law& law, const ContactCoefficients<T>& coefficients, const Access& particles,
+               const PairList& pairs, H* history, T dt, Emit&& emit) {
+  using S = typename lane_type<Lanes, T>::type;
+  constexpr std::size_t W = lane_io<S>::width;
+  using hist = BlockHistory<S, Law, T, H>;
+  const ContactCoefficients<S> c = broadcast<S>(coefficients);
+  const S dt_lanes(dt);
+  BlockInput<T, W> in;
+  BlockOutput<T, W> out;
+  if constexpr (!law_needs<Law>::tangential)
+    for (int q = 0; q < 3; ++q)
+      for (std::size_t l = 0; l < W; ++l) out.torque_i[q][l] = out.torque_j[q][l] = T(0);
+  for (std::size_t k = 0; k < pairs.size; k += W) {
+    const std::size_t count = pairs.size - k < W ? pairs.size - k : W;
+    gather_block<Law>(particles, pairs.first + k, pairs.second + k, count, in);
+    typename Law::template History<S> h{};
+    if constexpr (Law::needs_history) h = hist::load(*history, k, count);
+    pair_block<S>(law, c, in, h, dt_lanes, out);
+    if constexpr (Law::needs_history) hist::store(*history, k, count, h);
+    emit(k, count, out);
+  }
+}
+
+template <class T, class Law>
+void check_history(const PairHistory<T, typename Law::tangential_law>& history, std::size_t pairs) {
+  if (history.size() != pairs)
+    throw invalid_argument("history", "history size = " + std::to_string(history.size()) +
+                                          " must equal the number of pairs " +
+                                          std::to_string(pairs));
+}
+
+template <class Access>
+  requires ParticleAccess<std::remove_cvref_t<Access>>
+auto& access_of(Access& a) {
+  return a;
+}
+template <class T>
+StoreAccess<T> access_of(ParticleStore<T>& s) {
+  return StoreAccess<T>(s);
+}
+
+}  // namespace detail
+
+/// Type of the per-pair history a law needs.
+template <class Law, class T>
+using pair_history_t = PairHistory<T, typename Law::tangential_law>;
+
+/// Adds every pair's contact force and torque to the particles (a ParticleAccess or a
+/// ParticleStore). The law must need history (MindlinTangential): `history` holds one entry per
+/// pair, read and written. Lanes: simd_lanes<Arch> (default) or scalar_lanes.
+template <class Lanes = simd_lanes<>, class Law, class T, class Particles>
+void add_pair_forces(const Law& law, const ContactCoefficients<T>& coefficients,
+                     Particles&& particles, const PairList& pairs,
+                     pair_history_t<Law, T>& history, T dt) {
+  detail::check_history<T, Law>(history, pairs.size);
+  auto&& p = detail::access_of(particles);
+  static_assert(std::is_same_v<typename std::remove_cvref_t<decltype(p)>::scalar_type, T>,
+                "the particles' scalar_type must be the coefficients' T");
+  detail::pair_loop<Lanes>(law, coefficients, p, pairs, &history, dt,
+                           [&](std::size_t k, std::size_t count, const auto& out) {
+                             for (std::size_t l = 0; l < count; ++l) {
+                               const std::size_t i = pairs.first[k + l], j = pairs.second[k + l];
+                               const Vec3<T> f{out.force[0][l], out.force[1][l], out.force[2][l]};
+                               p.add_force(i, f);
+                               p.add_force(j, -f);
+                               if constexpr (detail::law_needs<Law>::tangential) {
+                                 p.add_torque(i, {out.torque_i[0][l], out.torque_i[1][l],
+                                                  out.torque_i[2][l]});
+                                 p.add_torque(j, {out.torque_j[0][l], out.torque_j[1][l],
+                                                  out.torque_j[2][l]});
+                               }
+                             }
+                           });
+}
+
+/// The same for laws without per-pair history (no tangential law, or one without memory).
+template <class Lanes = simd_lanes<>, class Law, class T, class Particles>
+  requires(!Law::needs_history)
+void add_pair_forces(const Law& law, const ContactCoefficients<T>& coefficients,
+                     Particles&& particles, const PairList& pairs, T dt = T(0)) {
+  pair_history_t<Law, T> none(pairs.size);
+  add_pair_forces<Lanes>(law, coefficients, particles, pairs, none, dt);
+}
+
+/// Per-pair results only (no accumulation), for hosts that accumulate themselves or observe
+/// pair forces; `out` is resized to the pair count. History as in add_pair_forces.
+template <class Lanes = simd_lanes<>, class Law, class T, class Particles>
+void compute_pair_forces(const Law& law, const ContactCoefficients<T>& coefficients,
+                         Particles&& particles, const PairList& pairs,
+                         pair_history_t<Law, T>& history, T dt, PairForces<T>& out) {
+  detail::check_history<T, Law>(history, pairs.size);
+  auto&& p = detail::access_of(particles);
+  if (out.size() != pairs.size) out.resize(pairs.size);
+  detail::pair_loop<Lanes>(law, coefficients, p, pairs, &history, dt,
+                           [&](std::size_t k, std::size_t count, const auto& block) {
+                             for (int c = 0; c < 3; ++c)
+                               for (std::size_t l = 0; l < count; ++l) {
+                                 out.force[c][k + l] = block.force[c][l];
+                                 out.torque_first[c][k + l] = block.torque_i[c][l];
+                                 out.torque_second[c][k + l] = block.torque_j[c][l];
+                               }
+                           });
+}
+
+/// Adds per-pair results to the particles in pair order (deterministic, conflict-free).
+template <class T, class Particles>
+void accumulate_pair_forces(const PairList& pairs, const PairForces<T>& forces,
+                            Particles&& particles, bool with_torques = true) {
+  auto&& p = detail::access_of(particles);
+  for (std::size_t k = 0; k < pairs.size; ++k) {
+    const std::size_t i = pairs.first[k], j = pairs.second[k];
+    const Vec3<T> f{forces.force[0][k], forces.force[1][k], forces.force[2][k]};
+    p.add_force(i, f);
+    p.add_force(j, -f);
+    if (with_torques) {
+      p.add_torque(i, {forces.torque_first[0][k], forces.torque_first[1][k],
+                       forces.torque_first[2][k]});
+      p.add_torque(j, {forces.torque_second[0][k], forces.torque_second[1][k],
+                       forces.torque_second[2][k]});
+    }
+  }
+}
+
+}  // namespace peendem
+
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
