@@ -123,42 +123,46 @@ TEST_CASE("TsujiDamping: exact with tension at fine steps, over-rebounds without
 TEST_CASE("oblique impact with friction: gross sliding obeys the rigid-body impulse law") {
   const auto c = paper_shot_on_plane();
   const double mu = 0.3, v = 100.0;
-  // Elastic normal law (e = 1, as in Chung & Ooi): J_t = mu J_n exactly in gross sliding,
-  // v_t' = v_t - mu (1 + e) v_n and w' = 5/2 mu (1 + e) v_n / R. The spin uses the lever arm
-  // R - delta/2 (the contact plane), so it falls short of the rigid value by ~delta_max/(2R).
-  const double e = 1.0;
-  for (double theta_from_normal_deg : {50.0, 60.0, 70.0, 80.0}) {
-    const double t = std::tan(theta_from_normal_deg * std::numbers::pi / 180);
-    REQUIRE(t >= 3.5 * mu * (1 + e) * 0.5);
-    CAPTURE(theta_from_normal_deg);
-    const auto r = impact(c, HertzMindlinExact{}, ResolvedContact{64}, v, 90 - theta_from_normal_deg, e, e, mu);
-    const double vn = v * std::cos(theta_from_normal_deg * std::numbers::pi / 180);
-    const double vt = v * std::sin(theta_from_normal_deg * std::numbers::pi / 180);
-    const double e_achieved = r.cor_normal;
-    CHECK(e_achieved == doctest::Approx(e).epsilon(1e-3));
-    if (t < 3.5 * mu * (1 + e)) continue;  // 50 deg: sticks at the end, checked below
-    const double vt_expected = vt - mu * (1 + e_achieved) * vn;
-    CHECK(r.rebound_velocity.x() == doctest::Approx(vt_expected).epsilon(1e-4));
-    const double spin_expected = 2.5 * mu * (1 + e_achieved) * vn / c.shot.radius;
-    const double arm_shortfall = hertz_impact(c.pair, vn).max_overlap / (2 * c.shot.radius);
-    CHECK(std::abs(r.rebound_angular_velocity.y()) < spin_expected);
-    CHECK(std::abs(r.rebound_angular_velocity.y()) > spin_expected * (1 - arm_shortfall));
-  }
-  // Damped contacts (e = 0.4): the Tsuji-form normal force jumps at the touch (delta^(1/4) v)
-  // before the Mindlin spring has built up, so part of the contact is not at the Coulomb
-  // limit and J_t < mu J_n (documented in the README). Both regimes: below the limit always.
-  HertzMindlinExact damped;
-  for (double theta_from_normal_deg : {5.0, 15.0, 45.0, 70.0}) {
-    CAPTURE(theta_from_normal_deg);
-    const auto r = impact(c, damped, ResolvedContact{64}, v, 90 - theta_from_normal_deg, 0.4, 0.4, mu);
-    const double vn = v * std::cos(theta_from_normal_deg * std::numbers::pi / 180);
-    const double vt = v * std::sin(theta_from_normal_deg * std::numbers::pi / 180);
-    const double tangential_impulse = c.shot.mass * (vt - r.rebound_velocity.x());
-    const double normal_impulse = c.shot.mass * (1 + r.cor_normal) * vn;
-    CHECK(r.cor_normal == doctest::Approx(0.4).epsilon(2e-3));
-    CHECK(tangential_impulse > 0);
-    CHECK(tangential_impulse < mu * normal_impulse * (1 + 1e-3));
-  }
+  // In gross sliding J_t = mu J_n, so v_t' = v_t - mu (1 + e) v_n and w' = 5/2 mu (1 + e) v_n / R
+  // with the achieved e. The spin uses the lever arm R - delta/2 (the contact plane), so it
+  // falls short of the rigid value by at most delta_max / (2R).
+  struct Regime {
+    double e;
+    bool no_tension;
+  };
+  for (const Regime regime : {Regime{1.0, false}, Regime{0.4, true}, Regime{0.763, true}})
+    for (double theta_from_normal_deg : {5.0, 15.0, 45.0, 60.0, 70.0, 80.0}) {
+      const double e = regime.e;
+      HertzMindlinExact law;
+      law.damping.no_tension = regime.no_tension;
+      CAPTURE(e);
+      CAPTURE(theta_from_normal_deg);
+      const auto r = impact(c, law, ResolvedContact{64}, v, 90 - theta_from_normal_deg, e, e, mu);
+      const double vn = v * std::cos(theta_from_normal_deg * std::numbers::pi / 180);
+      const double vt = v * std::sin(theta_from_normal_deg * std::numbers::pi / 180);
+      CHECK(r.cor_normal == doctest::Approx(e).epsilon(2e-3));
+      const double tangential_impulse = c.shot.mass * (vt - r.rebound_velocity.x());
+      const double normal_impulse = c.shot.mass * (1 + r.cor_normal) * vn;
+      const bool sliding = std::tan(theta_from_normal_deg * std::numbers::pi / 180) >= 3.5 * mu * (1 + e);
+      if (sliding) {
+        CHECK(tangential_impulse == doctest::Approx(mu * normal_impulse).epsilon(1e-4));
+        const double spin_expected = 2.5 * mu * (1 + r.cor_normal) * vn / c.shot.radius;
+        const double arm_shortfall = hertz_impact(c.pair, vn).max_overlap / (2 * c.shot.radius);
+        CHECK(std::abs(r.rebound_angular_velocity.y()) <= spin_expected * (1 + 1e-6));
+        CHECK(std::abs(r.rebound_angular_velocity.y()) > spin_expected * (1 - arm_shortfall));
+      } else {  // sticking at the end: the friction impulse stays below its Coulomb bound
+        CHECK(tangential_impulse > 0);
+        CHECK(tangential_impulse < mu * normal_impulse);
+      }
+    }
+  // Tension allowed: the pull at the end of contact lowers J_n but carries no friction, so
+  // J_t = mu * (impulse of the compressive part) is a few percent above mu J_n.
+  HertzMindlinExact tension;
+  const auto r = impact(c, tension, ResolvedContact{64}, v, 20, 0.4, 0.4, mu);
+  const double vn = v * std::sin(20 * std::numbers::pi / 180), vt = v * std::cos(20 * std::numbers::pi / 180);
+  const double ratio = (vt - r.rebound_velocity.x()) / (mu * (1 + r.cor_normal) * vn);
+  CHECK(ratio > 1.0);
+  CHECK(ratio < 1.1);
 }
 
 TEST_CASE("Chung & Ooi test 5: sliding spin R w' / (mu v_n) = -5, independent of E, nu, R") {

@@ -36,7 +36,7 @@ struct NoTangential {
 /// Mindlin (1949) no-slip stiffness S_t = 8 G* sqrt(R* delta) with an incremental spring kept
 /// per contact (the "tangential history" of LIGGGHTS), Tsuji damping -2 sqrt(5/6) beta_t
 /// sqrt(S_t m*) v_t, and the Coulomb limit |F_t| <= mu F_n applied to the total (spring +
-/// damping), after which the spring is reset to the sliding force (Di Renzo & Di Maio 2004).
+/// damping), after which the spring is set to carry the sliding force.
 /// Approximate: no Mindlin-Deresiewicz micro-slip memory (loading/unloading paths).
 struct MindlinTangential {
   static constexpr const char* name = "mindlin";
@@ -66,10 +66,13 @@ struct MindlinTangential {
     const auto sliding = f2 > limit * limit;
     const S scale = limit / sqrt(select(sliding, f2, S(1)));
     f = select(sliding, scale * f, f);
-    // Sliding: the spring carries what the damping does not.
+    // Sliding: the spring takes the whole Coulomb force. (The LIGGGHTS/LAMMPS reset,
+    // spring = -(f + damping v_t)/S_t, leaves the spring pointing along the slip when the
+    // damping force alone exceeds mu F_n, as it does at the touch of a fast oblique shot; the
+    // spring then grows with S_t ~ sqrt(delta) and the friction force turns to push the slip.)
     const auto has_stiffness = stiffness > zero;
     const S inv_stiffness = S(1) / select(has_stiffness, stiffness, S(1));
-    const Vec3<S> slid = -inv_stiffness * (f + damping * in.tangential_velocity);
+    const Vec3<S> slid = -inv_stiffness * f;
     spring = select(sliding, slid, spring);
     h.spring = select(has_stiffness, spring, Vec3<S>{zero, zero, zero});
     return f;
