@@ -8,6 +8,7 @@
 // same model run at 0.1 % of the Rayleigh step. Fixed-step errors are averaged (in magnitude)
 // over 16 touch phases, since where the touch falls in a step changes the result.
 // Usage: error_vs_runtime [--no-tension]
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -33,23 +34,32 @@ Errors measure(const Law& law, const ImpactSetup<double>& setup, double e, doubl
                bool resolved, const ImpactResult<double>& ref) {
   Errors err;
   const int phases = resolved ? 1 : 16;
-  const int repeats = 200;
+  const int repeats = 100, batches = 7;
   // Untimed first run: builds the restitution map this step count needs (once per process).
   if (resolved) run(law, setup, ResolvedContact::for_step(dt, t_el));
-  const auto start = std::chrono::steady_clock::now();
-  for (int rep = 0; rep < repeats; ++rep)
-    for (int p = 0; p < phases; ++p) {
-      const auto r = resolved ? run(law, setup, ResolvedContact::for_step(dt, t_el))
-                              : run(law, setup, FixedStep{dt, (p + 0.5) / phases});
-      if (rep) continue;
-      err.cor += std::abs(r.cor_normal / e - 1) / phases;
-      err.force += std::abs(r.peak_normal_force / ref.peak_normal_force - 1) / phases;
-      err.duration += std::abs(r.contact_duration / ref.contact_duration - 1) / phases;
-      err.overlap += std::abs(r.max_overlap / ref.max_overlap - 1) / phases;
-      err.steps += double(r.steps_in_contact) / phases;
-    }
-  err.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() /
-                (repeats * phases);
+  for (int p = 0; p < phases; ++p) {
+    const auto r = resolved ? run(law, setup, ResolvedContact::for_step(dt, t_el))
+                            : run(law, setup, FixedStep{dt, (p + 0.5) / phases});
+    err.cor += std::abs(r.cor_normal / e - 1) / phases;
+    err.force += std::abs(r.peak_normal_force / ref.peak_normal_force - 1) / phases;
+    err.duration += std::abs(r.contact_duration / ref.contact_duration - 1) / phases;
+    err.overlap += std::abs(r.max_overlap / ref.max_overlap - 1) / phases;
+    err.steps += double(r.steps_in_contact) / phases;
+  }
+  // Time per impact: the fastest of several batches (the least disturbed by other work).
+  err.seconds = 1e9;
+  double sink = 0;
+  for (int b = 0; b < batches; ++b) {
+    const auto start = std::chrono::steady_clock::now();
+    for (int rep = 0; rep < repeats; ++rep)
+      for (int p = 0; p < phases; ++p)
+        sink += (resolved ? run(law, setup, ResolvedContact::for_step(dt, t_el))
+                          : run(law, setup, FixedStep{dt, (p + 0.5) / phases}))
+                    .cor_normal;
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    err.seconds = std::min(err.seconds, s / (repeats * phases));
+  }
+  if (sink == 42) std::printf(" ");  // keeps the timed work observable
   return err;
 }
 

@@ -19,3 +19,8 @@ add_test(NAME packaging.add_subdirectory
     --build-generator ${CMAKE_GENERATOR}
     --build-options -DPEENDEM_SOURCE_DIR=${PROJECT_SOURCE_DIR} -DCMAKE_BUILD_TYPE=Release
     --test-command consumer)
+
+add_test(NAME packaging.readme
+  COMMAND ${CMAKE_COMMAND} -DREADME=${PROJECT_SOURCE_DIR}/README.md
+          -DSNIPPET=${CMAKE_CURRENT_SOURCE_DIR}/consumer/main.cpp
+          -P ${PROJECT_SOURCE_DIR}/cmake/check_readme_snippet.cmake)

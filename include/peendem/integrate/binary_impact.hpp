@@ -20,6 +20,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <optional>
 #include <string>
 
@@ -89,7 +90,7 @@ template <class T = double>
 struct ImpactResult {
   using Vector3 = Eigen::Matrix<T, 3, 1>;
   double cor_normal = 0;        ///< rebound / incoming normal speed (relative)
-  double cor_tangential = 0;    ///< rebound / incoming tangential speed of the centre (signed)
+  double cor_tangential = 0;    ///< rebound / incoming tangential speed of the centre (signed; NaN at normal incidence)
   double peak_normal_force = 0;  ///< N
   double max_overlap = 0;        ///< m
   double contact_duration = 0;   ///< s
@@ -304,7 +305,9 @@ ImpactResult<T> simulate_impact(const Law& law, const ImpactSetup<T>& setup, Ste
   r.cor_normal = double(vn_out / vn_in);
   const T vt_norm = vt_in.norm();
   const Vector3 t_in = vt_norm > T(0) ? Vector3(vt_in / vt_norm) : Vector3::Zero();
-  r.cor_tangential = vt_norm > T(0) ? double((v_out - vn_out * n_end).dot(t_in) / vt_norm) : 0.0;
+  // No incoming tangential speed (normal incidence): the tangential CoR is undefined (NaN).
+  r.cor_tangential = vt_norm > T(1e-9) * vn_in ? double((v_out - vn_out * n_end).dot(t_in) / vt_norm)
+                                               : std::numeric_limits<double>::quiet_NaN();
   r.rebound_velocity = pair.a().velocity;
   r.rebound_angular_velocity = pair.a().angular_velocity;
   r.kinetic_energy_out = pair.a().kinetic_energy() + (pair.wall() ? 0 : pair.b().kinetic_energy());
