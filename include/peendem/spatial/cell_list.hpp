@@ -1,0 +1,453 @@
+// peendem/spatial/cell_list.hpp: Verlet list of candidate particle pairs from a hashed uniform
+// grid over an unbounded domain. SI units (lengths in m).
+//
+// A pair (i, j), i < j, is a candidate when |x_i - x_j| < r_i + r_j + skin. Rebuild:
+//  1. cell size h = max(requested, 2 r_max + skin) plus a rounding margin, so every candidate
+//     pair lies in the same or in adjacent cells;
+//  2. each particle's cell floor(x / h), relative to the lowest occupied cell, is packed into one
+//     64-bit key (x in the low bits). The key is an exact, order-preserving hash: the domain
+//     needs no bounds, only occupied cells exist. If a spread cloud needs more than 64 bits, the
+//     occupied cells of the widest axes are renumbered densely (gaps shrink to one empty cell);
+//  3. a stable radix sort by key puts the particles in cell order, and their positions and radii
+//     are gathered in that order, so the search reads contiguous memory;
+//  4. each cell is searched against itself and its 13 "forward" neighbours (one of each pair of
+//     opposite offsets): 1 + 4 runs of consecutive keys, each followed by a cursor that only
+//     moves forward (no random look-ups), and each candidate pair is met exactly once;
+//  5. pairs, packed as one integer (first, second), are radix-sorted: the list is i-major and
+//     depends on the input only, not on the storage order of cells (deterministic).
+//
+// Verlet criterion (`update`): while no particle has moved more than skin/2 from where it was at
+// the last build, two particles now closer than r_i + r_j were closer than r_i + r_j + skin then,
+// so every contact is still in the list. `update` also rebuilds when the particle set changed:
+// ParticleStore never reuses an id, so an id array equal to the one at the last build means the
+// same particles at the same indices. Radii are fixed per id, so they need no check.
+#pragma once
+
+#include <algorithm>
+#include <bit>
+#include <cfloat>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <numeric>
+#include <span>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "peendem/core/error.hpp"
+#include "peendem/core/particles.hpp"
+#include "peendem/spatial/detail/radix_sort.hpp"
+#include "peendem/spatial/pairs.hpp"
+
+namespace peendem {
+
+namespace detail {
+struct HashedCellListTestAccess;
+}
+
+template <class T = double>
+class HashedCellList {
+public:
+  using scalar_type = T;
+  using id_type = std::uint64_t;
+  static constexpr bool needs_pairs = true;
+
+  /// What the last build saw and did.
+  struct BuildStats {
+    std::size_t particle_count = 0;
+    std::size_t pair_count = 0;
+    std::size_t occupied_cells = 0;
+    std::size_t compressed_axes = 0;  ///< axes whose occupied cells were renumbered densely
+    int merged_bits = 0;              ///< cells merged by 2^merged_bits (0 unless > ~1e6, spread)
+    int key_bits = 0;                 ///< bits of the cell key in use
+    bool dense_grid = false;          ///< keys index the bounding box of cells (else sparse)
+    double cell_size = 0;             ///< m, as used
+  };
+
+  /// skin: extra search distance (m), finite, >= 0. The cell size follows the particles.
+  explicit HashedCellList(T skin) : skin_(skin) { require_non_negative("skin", skin); }
+
+  /// cell_size (m), finite, > 0, is a lower bound: a build raises it to 2 r_max + skin when the
+  /// particles need more (particles may be added later, so a small value is not an error).
+  HashedCellList(T skin, T cell_size) : HashedCellList(skin) {
+    require_positive("cell_size", cell_size);
+    requested_cell_size_ = cell_size;
+  }
+
+  /// Rebuilds if `needs_rebuild(store)`; returns whether it did.
+  bool update(const ParticleStore<T>& store) {
+    if (!needs_rebuild(store)) return false;
+    build(store);
+    return true;
+  }
+
+  /// True before the first build, after `invalidate()`, when the particle ids differ from the
+  /// last build (count, order or identity), or when a particle moved more than skin/2 since.
+  [[nodiscard]] bool needs_rebuild(const ParticleStore<T>& store) const noexcept {
+    if (!built_ || invalidated_) return true;
+    const std::size_t n = store.size();
+    if (n != ids_.size() || !std::equal(ids_.begin(), ids_.end(), store.id())) return true;
+    const T half_skin = skin_ / T(2);
+    const T limit = half_skin * half_skin;
+    const T* x = store.position.x();
+    const T* y = store.position.y();
+    const T* z = store.position.z();
+    constexpr std::size_t block = 512;  // branch-free inner loop, early exit per block
+    for (std::size_t begin = 0; begin < n; begin += block) {
+      const std::size_t end = std::min(n, begin + block);
+      bool moved = false;
+      for (std::size_t i = begin; i < end; ++i) {
+        const T dx = x[i] - ref_x_[i], dy = y[i] - ref_y_[i], dz = z[i] - ref_z_[i];
+        moved |= !(dx * dx + dy * dy + dz * dz <= limit);  // NaN counts: build() reports it
+      }
+      if (moved) return true;
+    }
+    return false;
+  }
+
+  /// Forces a rebuild at the next `update` (the previous list is still kept for history).
+  void invalidate() noexcept { invalidated_ = true; }
+
+  /// Rebuilds now. Throws simulation_error if a position is not finite.
+  void build(const ParticleStore<T>& store) {
+    const std::size_t n = store.size();
+    require_in("particle_count", n, std::size_t(0), bound::closed,
+               std::size_t(std::numeric_limits<std::uint32_t>::max() - 1), bound::closed);
+    const T* position[3] = {store.position.x(), store.position.y(), store.position.z()};
+    const T* radius = store.radius();
+
+    double max_radius = 0;
+    double lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
+    for (std::size_t i = 0; i < n; ++i) {
+      for (int a = 0; a < 3; ++a) {
+        const double v = position[a][i];
+        if (!std::isfinite(v))
+          throw simulation_error(
+              "HashedCellList: particle id " + std::to_string(store.id(i)) + " (index " +
+              std::to_string(i) + ") has a non-finite position (" +
+              detail::format_value(position[0][i]) + ", " + detail::format_value(position[1][i]) +
+              ", " + detail::format_value(position[2][i]) + ")");
+        lo[a] = i == 0 ? v : std::min(lo[a], v);
+        hi[a] = i == 0 ? v : std::max(hi[a], v);
+      }
+      max_radius = std::max(max_radius, double(radius[i]));
+    }
+    double max_abs_coordinate = 0;
+    for (int a = 0; a < 3; ++a)
+      max_abs_coordinate = std::max({max_abs_coordinate, std::abs(lo[a]), std::abs(hi[a])});
+
+    // Keep the previous list for previous_pair_index(); take the new reference state.
+    first_.swap(previous_first_);
+    second_.swap(previous_second_);
+    ids_.swap(previous_ids_);
+    had_previous_ = built_;
+    ids_.assign(store.id(), store.id() + n);
+    ref_x_.assign(position[0], position[0] + n);
+    ref_y_.assign(position[1], position[1] + n);
+    ref_z_.assign(position[2], position[2] + n);
+
+    // Margins: the pair test runs in T (relative error ~ a few eps_T), and floor(x / h) in
+    // double misplaces a cell boundary by at most ~2 eps_double |x|, on either side.
+    const double needed = std::max(double(requested_cell_size_), 2 * max_radius + double(skin_));
+    double h = needed * (1 + 64 * double(std::numeric_limits<T>::epsilon())) +
+               16 * DBL_EPSILON * max_abs_coordinate;
+    if (!(h > 0)) h = 1;  // no particles and no skin: any size will do
+    const double inverse_h = 1 / h;
+    // Monotone in v, so the extreme positions give the extreme cells.
+    auto cell_of = [inverse_h](double v) {
+      constexpr double limit = 4503599627370496.0;  // 2^52: exact in double, no overflow below
+      return static_cast<std::int64_t>(std::clamp(std::floor(v * inverse_h), -limit, limit));
+    };
+
+    // Key layout: per axis, the cell relative to the lowest one, +1 so that the neighbours
+    // at -1 and +1 are representable without borrowing from the next field.
+    std::int64_t cell_min[3];
+    std::uint64_t extent[3];  // largest relative cell on the axis
+    int shift[3] = {0, 0, 0};
+    bool compressed[3] = {false, false, false};
+    for (int a = 0; a < 3; ++a) {
+      cell_min[a] = cell_of(lo[a]);
+      extent[a] = n ? std::uint64_t(cell_of(hi[a]) - cell_min[a]) : 0;
+    }
+    auto axis_bits = [&](int a) { return int(std::bit_width((extent[a] >> shift[a]) + 2)); };
+    auto total_bits = [&] { return axis_bits(0) + axis_bits(1) + axis_bits(2); };
+    // Too wide (a spread cloud): renumber the occupied cells of the widest axes densely, gaps
+    // shrunk to one empty cell, which keeps who is adjacent to whom.
+    while (total_bits() > key_bit_budget_) {
+      int widest = -1;
+      for (int a = 0; a < 3; ++a)
+        if (!compressed[a] && (widest < 0 || axis_bits(a) > axis_bits(widest))) widest = a;
+      if (widest < 0) break;
+      compress_axis(widest, position[widest], n, cell_of, extent[widest]);
+      compressed[widest] = true;
+    }
+    // Still too wide (over ~1e6 particles, spread on all axes): merge neighbouring cells by
+    // halving the widest axis. c -> c >> s is monotone and moves neighbours at most one
+    // apart, so the search stays complete; only its speed suffers.
+    while (total_bits() > std::max(key_bit_budget_, 6)) {  // 6: two bits per axis at least
+      int widest = 0;
+      for (int a = 1; a < 3; ++a)
+        if (axis_bits(a) > axis_bits(widest)) widest = a;
+      ++shift[widest];
+    }
+    // Two key layouts with the same neighbour arithmetic (x +- 1, y +- row, z +- plane):
+    // dense, an index into the bounding box of cells padded by one, when that box has at most
+    // ~8 cells per particle; otherwise sparse, the fields packed into bits.
+    std::uint64_t span[3];
+    double box_cells = 1;
+    for (int a = 0; a < 3; ++a) {
+      span[a] = (extent[a] >> shift[a]) + 3;
+      box_cells *= double(span[a]);
+    }
+    const bool dense = allow_dense_ && box_cells <= 8.0 * double(n) + 4096;
+    const int x_bits = axis_bits(0), xy_bits = x_bits + axis_bits(1);
+    const std::uint64_t row = dense ? span[0] : std::uint64_t(1) << x_bits;
+    const std::uint64_t plane = dense ? span[0] * span[1] : std::uint64_t(1) << xy_bits;
+    const int key_bits =
+        dense ? int(std::bit_width(span[0] * span[1] * span[2] - 1)) : total_bits();
+
+    // Keys, then a stable LSD radix sort of (key, particle) on the bits in use.
+    keys_.resize(n);
+    order_.resize(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      std::uint64_t field[3];
+      for (int a = 0; a < 3; ++a) {
+        const std::uint64_t relative = compressed[a]
+                                           ? compressed_cell_[a][i]
+                                           : std::uint64_t(cell_of(position[a][i]) - cell_min[a]);
+        field[a] = (relative >> shift[a]) + 1;
+      }
+      keys_[i] = field[2] * plane + field[1] * row + field[0];
+      order_[i] = static_cast<std::uint32_t>(i);
+    }
+    detail::radix_sort(keys_, spare_keys_, &order_, &spare_order_, n, key_bits, histogram_);
+
+    // Gather in cell order; count the cells (runs of equal keys).
+    sorted_x_.resize(n);
+    sorted_y_.resize(n);
+    sorted_z_.resize(n);
+    sorted_radius_.resize(n);
+    std::size_t cell_count = 0;
+    for (std::size_t p = 0; p < n; ++p) {
+      const std::uint32_t i = order_[p];
+      sorted_x_[p] = position[0][i];
+      sorted_y_[p] = position[1][i];
+      sorted_z_[p] = position[2][i];
+      sorted_radius_[p] = radius[i];
+      cell_count += p == 0 || keys_[p] != keys_[p - 1];
+    }
+
+    // Search each particle against the later ones in its cell and those in its 13 forward
+    // neighbour cells: the next cell along x, and x-1..x+1 in the rows (y+1, z), (y-1, z+1),
+    // (y, z+1), (y+1, z+1). Cells of one row are consecutive keys, so each of these is one
+    // contiguous run of sorted particles. A found pair is written as
+    // (smaller index) << index_bits | (larger index) without a branch, and kept by advancing
+    // the count when it passes the test.
+    const int index_bits = std::max(1, int(std::bit_width(n)));
+    std::size_t pair_count = 0;
+    const T *sx = sorted_x_.data(), *sy = sorted_y_.data(), *sz = sorted_z_.data();
+    const T* sr = sorted_radius_.data();
+    const std::uint32_t* index = order_.data();
+    // Tests particle p against the runs [begin[r], end[r]), r < 5.
+    auto search = [&](std::size_t p, const std::size_t* begin, const std::size_t* end) {
+      std::size_t most = 0;
+      for (int r = 0; r < 5; ++r) most += end[r] > begin[r] ? end[r] - begin[r] : 0;
+      if (found_.size() < pair_count + most)
+        found_.resize(std::max(2 * found_.size(), pair_count + most + 1024));
+      std::uint64_t* out = found_.data();
+      std::size_t count = pair_count;  // a local: `out` could alias a size_t in memory
+      const T xp = sx[p], yp = sy[p], zp = sz[p], rp = sr[p] + skin_;
+      const std::uint64_t ip = index[p];
+      for (int r = 0; r < 5; ++r)
+        for (std::size_t q = begin[r]; q < end[r]; ++q) {
+          const T dx = xp - sx[q], dy = yp - sy[q], dz = zp - sz[q], cutoff = rp + sr[q];
+          const std::uint64_t iq = index[q];
+          out[count] = ip < iq ? ip << index_bits | iq : iq << index_bits | ip;
+          count += (dx * dx + dy * dy + dz * dz < cutoff * cutoff);
+        }
+      pair_count = count;
+    };
+    const std::uint64_t row_offset[4] = {row, plane - row, plane, plane + row};
+    if (dense) {
+      // start[k]: first sorted particle with key >= k, for every cell k of the box.
+      const std::size_t cells = span[0] * span[1] * span[2];
+      dense_start_.resize(cells + 1);
+      for (std::size_t k = 0, p = 0; k <= cells; ++k) {
+        while (p < n && keys_[p] < k) ++p;
+        dense_start_[k] = static_cast<std::uint32_t>(p);
+      }
+      const std::uint32_t* start = dense_start_.data();
+      for (std::size_t p = 0; p < n; ++p) {
+        const std::uint64_t key = keys_[p];
+        // The rest of the own cell and the next cell along x, then the four rows.
+        const std::size_t begin[5] = {p + 1, start[key + row_offset[0] - 1],
+                                      start[key + row_offset[1] - 1],
+                                      start[key + row_offset[2] - 1],
+                                      start[key + row_offset[3] - 1]};
+        const std::size_t end[5] = {start[key + 2], start[key + row_offset[0] + 2],
+                                    start[key + row_offset[1] + 2], start[key + row_offset[2] + 2],
+                                    start[key + row_offset[3] + 2]};
+        search(p, begin, end);
+      }
+    } else {
+      // Cells as runs of keys; each row's first cell is found by a cursor that only moves
+      // forward, since neighbour keys grow with the cell key.
+      cell_key_.clear();
+      cell_start_.clear();
+      for (std::size_t p = 0; p < n; ++p)
+        if (p == 0 || keys_[p] != keys_[p - 1]) {
+          cell_key_.push_back(keys_[p]);
+          cell_start_.push_back(p);
+        }
+      cell_start_.push_back(n);
+      std::size_t row_cursor[4] = {0, 0, 0, 0};
+      for (std::size_t c = 0; c < cell_count; ++c) {
+        const std::uint64_t key = cell_key_[c];
+        const std::size_t near_end =
+            cell_start_[c + 1 < cell_count && cell_key_[c + 1] == key + 1 ? c + 2 : c + 1];
+        std::size_t run_begin[5], run_end[5];
+        run_end[0] = near_end;
+        for (int r = 0; r < 4; ++r) {
+          const std::uint64_t first_key = key + row_offset[r] - 1, last_key = first_key + 2;
+          std::size_t& b = row_cursor[r];
+          while (b < cell_count && cell_key_[b] < first_key) ++b;
+          std::size_t e = b;
+          while (e < cell_count && cell_key_[e] <= last_key) ++e;
+          run_begin[r + 1] = cell_start_[b];
+          run_end[r + 1] = cell_start_[e];
+        }
+        for (std::size_t p = cell_start_[c]; p < cell_start_[c + 1]; ++p) {
+          run_begin[0] = p + 1;
+          search(p, run_begin, run_end);
+        }
+      }
+    }
+
+    // i-major order: the packed (first, second) codes sort as integers.
+    detail::radix_sort(found_, spare_found_, nullptr, nullptr, pair_count, 2 * index_bits,
+                       histogram_);
+    first_.resize(pair_count);
+    second_.resize(pair_count);
+    row_start_.assign(n + 1, 0);
+    const std::uint64_t index_mask = (std::uint64_t(1) << index_bits) - 1;
+    for (std::size_t k = 0; k < pair_count; ++k) {
+      first_[k] = static_cast<std::uint32_t>(found_[k] >> index_bits);
+      second_[k] = static_cast<std::uint32_t>(found_[k] & index_mask);
+      ++row_start_[first_[k] + 1];
+    }
+    std::partial_sum(row_start_.begin(), row_start_.end(), row_start_.begin());
+
+    built_ = true;
+    invalidated_ = false;
+    ++rebuild_count_;
+    stats_ = {n,
+              pair_count,
+              cell_count,
+              std::size_t(compressed[0] + compressed[1] + compressed[2]),
+              shift[0] + shift[1] + shift[2],
+              key_bits,
+              dense,
+              h};
+  }
+
+  /// The candidate pairs of the last build: valid until the next rebuild.
+  [[nodiscard]] PairView pairs() const noexcept {
+    return {first_.data(), second_.data(), first_.size()};
+  }
+  /// Pairs whose first index is i are [row_offsets()[i], row_offsets()[i + 1]).
+  [[nodiscard]] std::span<const std::size_t> row_offsets() const noexcept { return row_start_; }
+
+  /// The id pair of pair k (ids as at the last build).
+  [[nodiscard]] PairKey pair_key(std::size_t k) const noexcept {
+    return make_pair_key(ids_[first_[k]], ids_[second_[k]]);
+  }
+  [[nodiscard]] std::vector<PairKey> pair_keys() const {
+    std::vector<PairKey> keys(first_.size());
+    for (std::size_t k = 0; k < keys.size(); ++k) keys[k] = pair_key(k);
+    return keys;
+  }
+
+  /// For each current pair, its index in the list before the last rebuild (matched by particle
+  /// ids), or `no_previous_pair`. Call it right after an `update` that returned true to carry
+  /// per-contact history over; a second rebuild replaces the remembered list.
+  [[nodiscard]] std::vector<std::uint32_t> previous_pair_index() const {
+    const std::size_t pair_count = first_.size();
+    if (!had_previous_) return std::vector<std::uint32_t>(pair_count, no_previous_pair);
+    if (previous_ids_ == ids_) {
+      // Same particles at the same indices: merge two lexicographically sorted lists, O(P).
+      std::vector<std::uint32_t> previous_index(pair_count, no_previous_pair);
+      const std::size_t previous_count = previous_first_.size();
+      std::size_t q = 0;
+      for (std::size_t k = 0; k < pair_count; ++k) {
+        const std::uint32_t f = first_[k], s = second_[k];
+        while (q < previous_count && (previous_first_[q] < f ||
+                                      (previous_first_[q] == f && previous_second_[q] < s)))
+          ++q;
+        if (q < previous_count && previous_first_[q] == f && previous_second_[q] == s)
+          previous_index[k] = static_cast<std::uint32_t>(q);
+      }
+      return previous_index;
+    }
+    std::vector<PairKey> previous_keys(previous_first_.size());
+    for (std::size_t k = 0; k < previous_keys.size(); ++k)
+      previous_keys[k] =
+          make_pair_key(previous_ids_[previous_first_[k]], previous_ids_[previous_second_[k]]);
+    return match_pairs(previous_keys, pair_keys());
+  }
+
+  [[nodiscard]] T skin() const noexcept { return skin_; }
+  [[nodiscard]] std::size_t rebuild_count() const noexcept { return rebuild_count_; }
+  [[nodiscard]] const BuildStats& last_build() const noexcept { return stats_; }
+
+private:
+  // Dense renumbering of the occupied cells along one axis: consecutive cells stay consecutive,
+  // any gap becomes one empty cell. O(n log n); only spread clouds need it.
+  template <class CellOf>
+  void compress_axis(int axis, const T* coordinate, std::size_t n, const CellOf& cell_of,
+                     std::uint64_t& extent) {
+    std::vector<std::int64_t> cells(n);
+    for (std::size_t i = 0; i < n; ++i) cells[i] = cell_of(double(coordinate[i]));
+    std::vector<std::int64_t> occupied = cells;
+    std::sort(occupied.begin(), occupied.end());
+    occupied.erase(std::unique(occupied.begin(), occupied.end()), occupied.end());
+    std::vector<std::uint64_t> renumbered(occupied.size(), 0);
+    for (std::size_t k = 1; k < occupied.size(); ++k)
+      renumbered[k] = renumbered[k - 1] + (occupied[k] - occupied[k - 1] == 1 ? 1 : 2);
+    auto& out = compressed_cell_[axis];
+    out.resize(n);
+    for (std::size_t i = 0; i < n; ++i)
+      out[i] = renumbered[std::size_t(
+          std::lower_bound(occupied.begin(), occupied.end(), cells[i]) - occupied.begin())];
+    extent = renumbered.empty() ? 0 : renumbered.back();
+  }
+
+  T skin_;
+  T requested_cell_size_ = T(0);
+  bool built_ = false;
+  bool invalidated_ = false;
+  bool had_previous_ = false;
+  std::size_t rebuild_count_ = 0;
+  BuildStats stats_;
+
+  // State at the last build: reference positions and ids (for needs_rebuild) and the list.
+  std::vector<T> ref_x_, ref_y_, ref_z_;
+  std::vector<id_type> ids_, previous_ids_;
+  std::vector<std::uint32_t> first_, second_, previous_first_, previous_second_;
+  std::vector<std::size_t> row_start_;
+
+  int key_bit_budget_ = 64;  // lowered only by tests, to reach the cell-merging path
+  bool allow_dense_ = true;  // cleared only by tests, to reach the sparse path
+  friend struct detail::HashedCellListTestAccess;
+
+  // Scratch kept between builds to avoid reallocation.
+  std::vector<std::uint64_t> keys_, spare_keys_, cell_key_, found_, spare_found_;
+  std::vector<std::uint32_t> order_, spare_order_;
+  std::vector<std::size_t> cell_start_, histogram_;
+  std::vector<std::uint32_t> dense_start_;
+  std::vector<std::uint64_t> compressed_cell_[3];
+  std::vector<T> sorted_x_, sorted_y_, sorted_z_, sorted_radius_;
+};
+
+}  // namespace peendem

@@ -1,0 +1,550 @@
+// HashedCellList against brute force O(N^2); the Verlet guarantee; particle set changes; pair
+// history mapping; determinism; NoPairs; large builds against closed-form pair counts.
+#include <doctest/doctest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <numbers>
+#include <random>
+#include <type_traits>
+#include <utility>
+#include <vector>
+
+#include "peendem/spatial/cell_list.hpp"
+#include "peendem/spatial/no_pairs.hpp"
+
+using peendem::HashedCellList;
+using peendem::NoPairs;
+using peendem::PairKey;
+using peendem::ParticleStore;
+
+namespace peendem::detail {
+struct HashedCellListTestAccess {
+  template <class T>
+  static void set_key_bit_budget(HashedCellList<T>& list, int bits) {
+    list.key_bit_budget_ = bits;
+  }
+  template <class T>
+  static void forbid_dense_grid(HashedCellList<T>& list) {
+    list.allow_dense_ = false;
+  }
+};
+}  // namespace peendem::detail
+
+namespace {
+
+template <class T>
+using V3 = Eigen::Matrix<T, 3, 1>;
+
+template <class T>
+peendem::ParticleInit<T> sphere(const V3<T>& position, T radius) {
+  peendem::ParticleInit<T> p;
+  p.position = position;
+  p.radius = radius;
+  p.mass = T(1e-6);
+  return p;
+}
+
+/// N particles uniform in the cube [lo, lo + side]^3, radii uniform in [r_min, r_max].
+template <class T>
+void add_cloud(ParticleStore<T>& store, std::mt19937_64& rng, std::size_t n, double lo,
+               double side, double r_min, double r_max) {
+  std::uniform_real_distribution<double> coord(lo, lo + side), rad(r_min, r_max);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double x = coord(rng), y = coord(rng), z = coord(rng);
+    store.add(sphere<T>(V3<T>(T(x), T(y), T(z)), T(rad(rng))));
+  }
+}
+
+template <class T>
+double distance(const ParticleStore<T>& s, std::size_t i, std::size_t j) {
+  const double dx = double(s.position.x()[i]) - double(s.position.x()[j]);
+  const double dy = double(s.position.y()[i]) - double(s.position.y()[j]);
+  const double dz = double(s.position.z()[i]) - double(s.position.z()[j]);
+  return std::sqrt(dx * dx + dy * dy + dz * dz);
+}
+
+template <class T>
+double cutoff(const ParticleStore<T>& s, std::size_t i, std::size_t j, double skin) {
+  return double(s.radius(i)) + double(s.radius(j)) + skin;
+}
+
+// Pairs whose distance is within this relative band of the cutoff may go either way: the list
+// tests in T, brute force in double.
+template <class T>
+constexpr double ambiguity = 64 * std::numeric_limits<T>::epsilon();
+
+/// The list is sorted i-major without duplicates, contains every pair clearly inside the cutoff
+/// and no pair clearly outside. Returns the number of pairs clearly inside.
+template <class T>
+std::size_t check_against_brute_force(const HashedCellList<T>& list, const ParticleStore<T>& s) {
+  const double skin = double(list.skin());
+  const auto pairs = list.pairs();
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> listed;
+  for (std::size_t k = 0; k < pairs.size(); ++k) {
+    REQUIRE(pairs.first(k) < pairs.second(k));
+    REQUIRE(pairs.second(k) < s.size());
+    if (k > 0)
+      REQUIRE(std::pair(pairs.first(k - 1), pairs.second(k - 1)) <
+              std::pair(pairs.first(k), pairs.second(k)));
+    listed.emplace_back(pairs.first(k), pairs.second(k));
+    CHECK(distance(s, pairs.first(k), pairs.second(k)) <
+          cutoff(s, pairs.first(k), pairs.second(k), skin) * (1 + ambiguity<T>));
+  }
+  std::size_t inside = 0, missing = 0;
+  for (std::uint32_t i = 0; i < s.size(); ++i)
+    for (std::uint32_t j = i + 1; j < s.size(); ++j)
+      if (distance(s, i, j) < cutoff(s, i, j, skin) * (1 - ambiguity<T>)) {
+        ++inside;
+        if (!std::binary_search(listed.begin(), listed.end(), std::pair(i, j))) ++missing;
+      }
+  CHECK(missing == 0);
+  // Row offsets agree with the list.
+  const auto rows = list.row_offsets();
+  REQUIRE(rows.size() == s.size() + 1);
+  CHECK(rows.back() == pairs.size());
+  for (std::size_t i = 0; i < s.size(); ++i)
+    for (std::size_t k = rows[i]; k < rows[i + 1]; ++k) CHECK(pairs.first(k) == i);
+  return inside;
+}
+
+struct CloudCase {
+  const char* name;
+  std::size_t n;
+  double lo, side, r_min, r_max, skin;
+  bool dense_grid;  // which key layout the build should choose
+};
+
+// Mean candidate count per particle ~ n/side^3 * 4/3 pi (2 r + skin)^3: ~0.1, ~6, ~40.
+// The sparse case's box of cells is too large for the dense layout; the others use it.
+const CloudCase cloud_cases[] = {
+    {"sparse, monodisperse", 2000, -0.1, 0.2, 1e-3, 1e-3, 2e-4, false},
+    {"medium, polydisperse 1:5", 2000, -0.05, 0.022, 0.3e-3, 1.5e-3, 2e-4, true},
+    {"dense, negative corner", 1200, -7.0, 0.008, 0.5e-3, 1e-3, 1e-4, true},
+    {"zero skin", 1500, -0.02, 0.03, 0.5e-3, 1.5e-3, 0, true},
+};
+
+}  // namespace
+
+TEST_CASE("constructor validates skin and cell size") {
+  const double nan = std::nan("");
+  const double inf = std::numeric_limits<double>::infinity();
+  for (double bad : {-1e-3, nan, inf}) {
+    CHECK_THROWS_AS(HashedCellList<double>{bad}, peendem::invalid_argument);
+    try {
+      HashedCellList<double> list(bad);
+    } catch (const peendem::invalid_argument& e) {
+      CHECK(e.parameter() == "skin");
+    }
+  }
+  for (double bad : {0.0, -1.0, nan, inf}) {
+    try {
+      HashedCellList<double> list(1e-4, bad);
+      FAIL("no throw");
+    } catch (const peendem::invalid_argument& e) {
+      CHECK(e.parameter() == "cell_size");
+    }
+  }
+  CHECK_NOTHROW(HashedCellList<double>(0.0));
+  CHECK_NOTHROW(HashedCellList<float>(1e-4f, 1e-3f));
+}
+
+TEST_CASE_TEMPLATE("random clouds match brute force", T, double, float) {
+  for (const auto& c : cloud_cases) {
+    CAPTURE(c.name);
+    std::mt19937_64 rng(7);
+    ParticleStore<T> store;
+    add_cloud(store, rng, c.n, c.lo, c.side, c.r_min, c.r_max);
+    HashedCellList<T> list{T(c.skin)}, sparse{T(c.skin)};
+    peendem::detail::HashedCellListTestAccess::forbid_dense_grid(sparse);
+    CHECK(list.update(store));
+    CHECK(sparse.update(store));
+    CHECK_FALSE(sparse.last_build().dense_grid);
+    CHECK(list.last_build().dense_grid == c.dense_grid);
+    const std::size_t inside = check_against_brute_force(list, store);
+    CHECK(inside > 0);
+    // Both key layouts give the same list.
+    REQUIRE(sparse.pairs().size() == list.pairs().size());
+    CHECK(std::equal(list.pairs().first_data(), list.pairs().first_data() + list.pairs().size(),
+                     sparse.pairs().first_data()));
+    CHECK(std::equal(list.pairs().second_data(), list.pairs().second_data() + list.pairs().size(),
+                     sparse.pairs().second_data()));
+    const double r_max = *std::max_element(store.radius(), store.radius() + store.size());
+    CHECK(list.last_build().cell_size >= 2 * r_max + c.skin);
+  }
+}
+
+TEST_CASE_TEMPLATE("very spread clouds: far clusters and loners, renumbered axes", T, double,
+                   float) {
+  std::mt19937_64 rng(11);
+  ParticleStore<T> store;
+  std::uniform_real_distribution<double> far(-1e5, 1e5);
+  for (int cluster = 0; cluster < 40; ++cluster)
+    add_cloud(store, rng, 50, far(rng), 5e-3, 0.2e-3, 0.6e-3);
+  add_cloud(store, rng, 300, -1e6, 2e6, 0.2e-3, 0.6e-3);
+  HashedCellList<T> list{T(1e-4)};
+  list.update(store);
+  check_against_brute_force(list, store);
+  CHECK(list.pairs().size() > 0);
+  CHECK(list.last_build().occupied_cells > 300);
+  CHECK(list.last_build().compressed_axes > 0);  // 2e9 cells per axis do not fit 64-bit keys
+  CHECK(list.last_build().key_bits <= 64);
+  CHECK(list.last_build().merged_bits == 0);
+  CHECK_FALSE(list.last_build().dense_grid);
+}
+
+TEST_CASE("keys too narrow even after renumbering: merged cells still find every pair") {
+  // The merging path is reached in production only beyond ~1e6 widely spread particles; a
+  // lowered key budget reaches it here.
+  for (int budget : {6, 9, 14, 20}) {
+    CAPTURE(budget);
+    std::mt19937_64 rng(29);
+    ParticleStore<double> store;
+    add_cloud(store, rng, 1500, -0.02, 0.03, 0.4e-3, 1e-3);
+    add_cloud(store, rng, 100, -1e3, 2e3, 0.4e-3, 1e-3);
+    HashedCellList<double> list(1e-4);
+    peendem::detail::HashedCellListTestAccess::set_key_bit_budget(list, budget);
+    list.update(store);
+    CHECK(list.last_build().merged_bits > 0);
+    CHECK(list.last_build().key_bits <= budget);
+    CHECK(check_against_brute_force(list, store) > 0);
+  }
+}
+
+TEST_CASE("a requested cell size is a lower bound: small is raised, large is kept") {
+  std::mt19937_64 rng(3);
+  ParticleStore<double> store;
+  add_cloud(store, rng, 1500, -0.01, 0.03, 0.3e-3, 1e-3);
+  HashedCellList<double> small(1e-4, 1e-9), large(1e-4, 1e-2);
+  small.update(store);
+  large.update(store);
+  const double r_max = *std::max_element(store.radius(), store.radius() + store.size());
+  CHECK(small.last_build().cell_size >= 2 * r_max + 1e-4);
+  CHECK(large.last_build().cell_size == doctest::Approx(1e-2).epsilon(1e-9));
+  check_against_brute_force(small, store);
+  check_against_brute_force(large, store);
+  CHECK(small.pairs().size() == large.pairs().size());
+}
+
+TEST_CASE_TEMPLATE("Verlet guarantee: no rebuild below skin/2, every contact still listed", T,
+                   double, float) {
+  std::mt19937_64 rng(5);
+  const double skin = 2e-4;
+  ParticleStore<T> store;
+  add_cloud(store, rng, 1500, -0.01, 0.025, 0.4e-3, 1e-3);
+  HashedCellList<T> list{T(skin)};
+  REQUIRE(list.update(store));
+  CHECK(list.rebuild_count() == 1);
+  CHECK_FALSE(list.update(store));
+
+  auto contacts = [&] {  // pairs touching now (no skin), brute force
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> out;
+    for (std::uint32_t i = 0; i < store.size(); ++i)
+      for (std::uint32_t j = i + 1; j < store.size(); ++j)
+        if (distance(store, i, j) < cutoff(store, i, j, 0.0)) out.emplace_back(i, j);
+    return out;
+  };
+  const auto contacts_before = contacts();
+
+  // Each particle moves in a random direction by up to 0.49 skin.
+  std::normal_distribution<double> gauss;
+  std::uniform_real_distribution<double> length(0, 0.49 * skin);
+  for (std::size_t i = 0; i < store.size(); ++i) {
+    V3<double> dir;  // one draw per statement: argument order is unspecified
+    for (int a = 0; a < 3; ++a) dir[a] = gauss(rng);
+    const V3<double> step = dir.normalized() * length(rng);
+    store.position[i] += step.cast<T>();
+  }
+  CHECK_FALSE(list.update(store));
+  CHECK(list.rebuild_count() == 1);
+  const auto contacts_after = contacts();
+  std::size_t new_contacts = 0;
+  const auto pairs = list.pairs();
+  for (const auto& [i, j] : contacts_after) {
+    if (!std::binary_search(contacts_before.begin(), contacts_before.end(), std::pair(i, j)))
+      ++new_contacts;
+    bool listed = false;
+    for (std::size_t k = list.row_offsets()[i]; k < list.row_offsets()[i + 1]; ++k)
+      listed = listed || pairs.second(k) == j;
+    CHECK(listed);
+  }
+  CHECK(new_contacts > 0);  // the moves made contacts that did not exist at the build
+
+  // Displacement counts from the last build: 0.3 skin twice is more than skin/2.
+  list.invalidate();
+  REQUIRE(list.update(store));
+  const T step = T(0.3 * skin);
+  store.position.x()[17] += step;
+  CHECK_FALSE(list.update(store));
+  store.position.x()[17] += step;
+  CHECK(list.update(store));
+  CHECK(list.rebuild_count() == 3);
+  check_against_brute_force(list, store);
+  CHECK_FALSE(list.update(store));
+}
+
+TEST_CASE("adding, removing or replacing particles and invalidate() trigger a rebuild") {
+  std::mt19937_64 rng(9);
+  ParticleStore<double> store;
+  add_cloud(store, rng, 1000, -0.01, 0.02, 0.4e-3, 1e-3);
+  HashedCellList<double> list(1.5e-4);
+  list.update(store);
+
+  add_cloud(store, rng, 200, -0.01, 0.02, 0.4e-3, 1e-3);
+  CHECK(list.update(store));
+  check_against_brute_force(list, store);
+
+  for (int r = 0; r < 300; ++r) store.remove_at(rng() % store.size());
+  CHECK(list.update(store));
+  check_against_brute_force(list, store);
+
+  // Same count, different particle: the id comparison notices.
+  const std::size_t n = store.size();
+  store.remove_at(3);
+  add_cloud(store, rng, 1, -0.01, 0.02, 0.4e-3, 1e-3);
+  REQUIRE(store.size() == n);
+  CHECK(list.update(store));
+  check_against_brute_force(list, store);
+
+  CHECK_FALSE(list.update(store));
+  list.invalidate();
+  CHECK(list.needs_rebuild(store));
+  CHECK(list.update(store));
+  CHECK_FALSE(list.update(store));
+  CHECK(list.rebuild_count() == 5);
+
+  while (!store.empty()) store.remove_at(0);
+  CHECK(list.update(store));
+  CHECK(list.pairs().empty());
+  CHECK(list.row_offsets().size() == 1);
+}
+
+TEST_CASE("a non-finite position is reported as a simulation error") {
+  ParticleStore<double> store;
+  store.add(sphere<double>(V3<double>(0, 0, 0), 1e-3));
+  store.add(sphere<double>(V3<double>(1e-3, 0, 0), 1e-3));
+  HashedCellList<double> list(1e-4);
+  list.update(store);
+  store.position.y()[1] = std::nan("");
+  CHECK(list.needs_rebuild(store));
+  CHECK_THROWS_AS(list.update(store), peendem::simulation_error);
+}
+
+TEST_CASE("radix sort equals std::stable_sort, with and without payload") {
+  std::mt19937_64 rng(31);
+  std::vector<std::size_t> histogram;
+  for (int bits : {1, 7, 11, 12, 23, 40, 64})
+    for (std::size_t n : {0, 1, 2, 1000}) {
+      CAPTURE(bits);
+      CAPTURE(n);
+      const std::uint64_t mask = bits == 64 ? ~std::uint64_t(0) : (std::uint64_t(1) << bits) - 1;
+      std::vector<std::uint64_t> keys(n), spare;
+      std::vector<std::uint32_t> payload(n), spare_payload;
+      for (std::size_t i = 0; i < n; ++i) {
+        keys[i] = rng() & mask & (i % 3 ? ~std::uint64_t(0) : 0xff);  // many repeated keys
+        payload[i] = static_cast<std::uint32_t>(i);
+      }
+      std::vector<std::pair<std::uint64_t, std::uint32_t>> expected;
+      for (std::size_t i = 0; i < n; ++i) expected.emplace_back(keys[i], payload[i]);
+      std::stable_sort(expected.begin(), expected.end(),
+                       [](const auto& a, const auto& b) { return a.first < b.first; });
+      auto keys_only = keys;
+      peendem::detail::radix_sort(keys, spare, &payload, &spare_payload, n, bits, histogram);
+      peendem::detail::radix_sort(keys_only, spare, nullptr, nullptr, n, bits, histogram);
+      for (std::size_t i = 0; i < n; ++i) {
+        CHECK(keys[i] == expected[i].first);
+        CHECK(payload[i] == expected[i].second);
+        CHECK(keys_only[i] == expected[i].first);
+      }
+    }
+}
+
+TEST_CASE("match_pairs finds equal keys and marks new ones") {
+  const std::vector<PairKey> previous = {{1, 5}, {0, 2}, {3, 4}, {2, 9}};
+  const std::vector<PairKey> current = {{3, 4}, {7, 8}, {0, 2}, {2, 9}, {1, 6}};
+  const auto index = peendem::match_pairs(previous, current);
+  CHECK(index == std::vector<std::uint32_t>{2, peendem::no_previous_pair, 1, 3,
+                                            peendem::no_previous_pair});
+  CHECK(peendem::make_pair_key(9, 4) == PairKey{4, 9});
+  CHECK(peendem::PairKeyHash{}(PairKey{4, 9}) != peendem::PairKeyHash{}(PairKey{9, 4}));
+}
+
+TEST_CASE("previous_pair_index carries history across rebuilds, by index and by id") {
+  std::mt19937_64 rng(13);
+  const double skin = 1e-4;
+  ParticleStore<double> store;
+  add_cloud(store, rng, 1200, -0.01, 0.02, 0.4e-3, 1e-3);
+  HashedCellList<double> list(skin);
+  list.update(store);
+  for (auto k : list.previous_pair_index()) CHECK(k == peendem::no_previous_pair);
+
+  auto check_history = [&](const std::vector<PairKey>& old_keys) {
+    std::map<PairKey, std::uint32_t> old_index;
+    for (std::uint32_t k = 0; k < old_keys.size(); ++k) old_index[old_keys[k]] = k;
+    const auto map = list.previous_pair_index();
+    REQUIRE(map.size() == list.pairs().size());
+    std::size_t carried = 0, fresh = 0;
+    for (std::size_t k = 0; k < map.size(); ++k) {
+      const PairKey key = peendem::make_pair_key(store.id(list.pairs().first(k)),
+                                                 store.id(list.pairs().second(k)));
+      CHECK(list.pair_key(k) == key);
+      const auto it = old_index.find(key);
+      CHECK(map[k] == (it == old_index.end() ? peendem::no_previous_pair : it->second));
+      (map[k] == peendem::no_previous_pair ? fresh : carried) += 1;
+    }
+    CHECK(carried > 0);
+    CHECK(fresh > 0);
+  };
+
+  // Movement-only rebuild (same ids: merge path).
+  auto old_keys = list.pair_keys();
+  std::uniform_real_distribution<double> shift(-0.6 * skin, 0.6 * skin);
+  for (std::size_t i = 0; i < store.size(); ++i)
+    for (int a = 0; a < 3; ++a) store.position.component(a)[i] += shift(rng);
+  REQUIRE(list.update(store));
+  check_history(old_keys);
+
+  // Removals renumber indices; additions bring new pairs (key path).
+  old_keys = list.pair_keys();
+  for (int r = 0; r < 100; ++r) store.remove_at(rng() % store.size());
+  add_cloud(store, rng, 100, -0.01, 0.02, 0.4e-3, 1e-3);
+  REQUIRE(list.update(store));
+  check_history(old_keys);
+
+  // invalidate() keeps the previous list too.
+  old_keys = list.pair_keys();
+  list.invalidate();
+  REQUIRE(list.update(store));
+  const auto same = list.previous_pair_index();
+  for (std::size_t k = 0; k < same.size(); ++k) CHECK(same[k] == k);
+  CHECK(list.pair_keys() == old_keys);
+}
+
+TEST_CASE("the list is a function of the particles, not of insertion order or history") {
+  std::mt19937_64 rng(17);
+  ParticleStore<double> forward;
+  add_cloud(forward, rng, 2000, -0.02, 0.04, 0.3e-3, 1.2e-3);
+  ParticleStore<double> reversed;  // the same particles inserted last-to-first
+  for (std::size_t i = forward.size(); i-- > 0;)
+    reversed.add(sphere<double>(V3<double>(forward.position[i]), forward.radius(i)));
+
+  HashedCellList<double> a(2e-4), b(2e-4), c(2e-4);
+  a.update(forward);
+  b.update(forward);
+  c.update(reversed);
+  const auto pa = a.pairs(), pb = b.pairs();
+  REQUIRE(pa.size() == pb.size());
+  CHECK(std::equal(pa.first_data(), pa.first_data() + pa.size(), pb.first_data()));
+  CHECK(std::equal(pa.second_data(), pa.second_data() + pa.size(), pb.second_data()));
+
+  // Rebuilding on unchanged input reproduces the list exactly.
+  const std::vector<std::uint32_t> first(pa.first_data(), pa.first_data() + pa.size());
+  const std::vector<std::uint32_t> second(pa.second_data(), pa.second_data() + pa.size());
+  a.invalidate();
+  a.update(forward);
+  CHECK(std::equal(first.begin(), first.end(), a.pairs().first_data()));
+  CHECK(std::equal(second.begin(), second.end(), a.pairs().second_data()));
+
+  // Reversed insertion: the same set of pairs once indices are mapped back.
+  const std::size_t n = forward.size();
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> mapped;
+  for (std::size_t k = 0; k < c.pairs().size(); ++k) {
+    const auto i = static_cast<std::uint32_t>(n - 1 - c.pairs().first(k));
+    const auto j = static_cast<std::uint32_t>(n - 1 - c.pairs().second(k));
+    mapped.emplace_back(std::min(i, j), std::max(i, j));
+  }
+  std::sort(mapped.begin(), mapped.end());
+  REQUIRE(mapped.size() == first.size());
+  for (std::size_t k = 0; k < mapped.size(); ++k)
+    CHECK(mapped[k] == std::pair(first[k], second[k]));
+}
+
+TEST_CASE("NoPairs is empty, stores nothing and satisfies PairSource") {
+  static_assert(std::is_empty_v<NoPairs>);
+  static_assert(!NoPairs::needs_pairs);
+  static_assert(HashedCellList<double>::needs_pairs);
+  static_assert(peendem::PairSource<NoPairs, ParticleStore<double>>);
+  static_assert(peendem::PairSource<NoPairs, ParticleStore<float>>);
+  static_assert(peendem::PairSource<HashedCellList<double>, ParticleStore<double>>);
+  static_assert(peendem::PairSource<HashedCellList<float>, ParticleStore<float>>);
+  static_assert(!peendem::PairSource<HashedCellList<float>, ParticleStore<double>>);
+  static_assert(!peendem::PairSource<int, ParticleStore<double>>);
+  struct Holder {  // an empty policy member costs nothing
+    [[no_unique_address]] NoPairs pairs;
+    double payload;
+  };
+  static_assert(sizeof(Holder) == sizeof(double));
+
+  ParticleStore<double> store;
+  store.add(sphere<double>(V3<double>(0, 0, 0), 1e-3));
+  store.add(sphere<double>(V3<double>(1e-3, 0, 0), 1e-3));  // overlapping, yet no pairs
+  NoPairs none;
+  CHECK_FALSE(none.update(store));
+  none.invalidate();
+  CHECK(none.pairs().size() == 0);
+  CHECK(none.pairs().empty());
+  CHECK(none.rebuild_count() == 0);
+  CHECK(none.previous_pair_index().empty());
+}
+
+TEST_CASE("large build: shuffled jittered cubic lattice, 6 neighbours each, exact pair count") {
+  // 58^3 = 195112 particles on a simple cubic lattice of spacing a, each axis jittered by up to
+  // 0.02 a, radii in [0.45, 0.5] a, skin 0.2 a. Nearest neighbours are at most
+  // (1 + 0.04 sqrt 3) a = 1.07 a apart, below the smallest cutoff 1.1 a; second neighbours at
+  // least (sqrt 2 - 0.07) a = 1.34 a, above the largest cutoff 1.2 a. So the pairs are exactly
+  // the lattice bonds: 3 m^2 (m - 1) for an m^3 block.
+  constexpr int m = 58;
+  const double a = 0.6e-3;
+  std::mt19937_64 rng(19);
+  std::vector<int> sites(m * m * m);
+  std::iota(sites.begin(), sites.end(), 0);
+  std::shuffle(sites.begin(), sites.end(), rng);  // spatially incoherent storage order
+  std::uniform_real_distribution<double> jitter(-0.02 * a, 0.02 * a), rad(0.45 * a, 0.5 * a);
+  ParticleStore<double> store;
+  store.reserve(sites.size());
+  const double origin = -0.017;  // straddles zero: negative and positive cells
+  for (int site : sites) {
+    const int ix = site % m, iy = (site / m) % m, iz = site / (m * m);
+    V3<double> centre(origin + ix * a, origin + iy * a, origin + iz * a);
+    for (int axis = 0; axis < 3; ++axis) centre[axis] += jitter(rng);
+    store.add(sphere<double>(centre, rad(rng)));
+  }
+  HashedCellList<double> list(0.2 * a);
+  REQUIRE(list.update(store));
+  CHECK(list.last_build().dense_grid);
+  const auto pairs = list.pairs();
+  CHECK(pairs.size() == std::size_t(3) * m * m * (m - 1));
+  std::size_t non_bonds = 0;
+  for (std::size_t k = 0; k < pairs.size(); ++k) {
+    const int s = sites[pairs.first(k)], t = sites[pairs.second(k)];
+    const int d = std::abs(s % m - t % m) + std::abs((s / m) % m - (t / m) % m) +
+                  std::abs(s / (m * m) - t / (m * m));
+    non_bonds += d != 1;
+  }
+  CHECK(non_bonds == 0);
+}
+
+TEST_CASE("large build: 2e5 uniform random centres, ~6 candidates each, vs closed form") {
+  // For two points uniform in a cube of side L, P(|x1 - x2| < c) with u = c / L <= 1 is
+  // 4 pi u^3 / 3 - 3 pi u^4 / 2 + 8 u^5 / 5 - u^6 / 6 (integral of the ball against the
+  // triangular density prod (1 - |u_k|) of coordinate differences). Expected pair count
+  // N (N - 1) / 2 * P; its standard deviation here is ~0.15 %.
+  const std::size_t n = 200000;
+  const double radius = 0.29e-3, skin = 0.05e-3, c = 2 * radius + skin;
+  const double density = 6 / (4.0 / 3.0 * std::numbers::pi * c * c * c);
+  const double side = std::cbrt(double(n) / density);
+  const double u = c / side, pi = std::numbers::pi;
+  const double p = 4 * pi * std::pow(u, 3) / 3 - 1.5 * pi * std::pow(u, 4) +
+                   1.6 * std::pow(u, 5) - std::pow(u, 6) / 6;
+  const double expected = 0.5 * double(n) * double(n - 1) * p;
+
+  std::mt19937_64 rng(23);
+  ParticleStore<double> store;
+  store.reserve(n);
+  add_cloud(store, rng, n, -0.5 * side, side, radius, radius);
+  HashedCellList<double> list(skin);
+  REQUIRE(list.update(store));
+  CHECK(double(list.pairs().size()) == doctest::Approx(expected).epsilon(0.01));
+  CHECK(double(list.pairs().size()) / double(n) == doctest::Approx(2.9).epsilon(0.05));
+}
