@@ -15,6 +15,7 @@ option(PEENDEM_SANITIZE "This build runs under ASan+UBSan (tests scale down long
 set(PEENDEM_MARCH "native" CACHE STRING
     "-march used for peendem's own tests, benchmarks and examples (empty: compiler default)")
 
+include(GNUInstallDirs)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 include(cmake/peendemFindXsimd.cmake)
 
@@ -26,7 +27,6 @@ target_include_directories(peendem INTERFACE
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(peendem INTERFACE Eigen3::Eigen xsimd)
 
-include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 install(DIRECTORY include/peendem DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(TARGETS peendem EXPORT peendemTargets)

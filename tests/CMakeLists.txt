@@ -22,3 +22,21 @@ foreach(source IN LISTS PEENDEM_TEST_SOURCES)
 endforeach()
 
 add_subdirectory(packaging)
+
+# Each public header compiles on its own (one translation unit per header).
+if(NOT PEENDEM_SANITIZE)
+  file(GLOB_RECURSE PEENDEM_PUBLIC_HEADERS CONFIGURE_DEPENDS
+       RELATIVE ${PROJECT_SOURCE_DIR}/include ${PROJECT_SOURCE_DIR}/include/peendem/*.hpp)
+  set(header_sources "")
+  foreach(header IN LISTS PEENDEM_PUBLIC_HEADERS)
+    if(header MATCHES "/detail/")
+      continue()
+    endif()
+    string(MAKE_C_IDENTIFIER "${header}" stem)
+    set(source ${CMAKE_CURRENT_BINARY_DIR}/headers/${stem}.cpp)
+    file(CONFIGURE OUTPUT ${source} CONTENT "#include <${header}>\n#include <${header}>\n")
+    list(APPEND header_sources ${source})
+  endforeach()
+  add_library(peendem_headers_alone OBJECT ${header_sources})
+  target_link_libraries(peendem_headers_alone PRIVATE peendem::peendem peendem_project_options)
+endif()

@@ -72,7 +72,7 @@ TEST_CASE("inverse map: the alpha it returns delivers the CoR asked for") {
         CAPTURE(steps);
         CAPTURE(e);
         if (steps == 13 && e < map.min_restitution()) {  // too coarse to damp that much
-          CHECK_THROWS_AS(map.alpha(e), peendem::invalid_argument);
+          CHECK_THROWS_AS((void)map.alpha(e), peendem::invalid_argument);
           continue;
         }
         const double alpha = map.alpha(e);
