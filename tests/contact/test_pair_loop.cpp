@@ -227,7 +227,7 @@ TEST_CASE_TEMPLATE("add_pair_forces accumulates the per-pair results, batch equa
   t.store.clear_forces();
   add_pair_forces<scalar_lanes>(Law{}, steel_coefficients<Law, T>(), s.store, s.pairs(), h1, dt);
   add_pair_forces<simd_lanes<>>(Law{}, steel_coefficients<Law, T>(), t.store, t.pairs(), h2, dt);
-  // Independent sum of the per-pair results.
+  // Independent sum of the per-pair results, in pair order.
   PairForces<T> pf;
   compute_pair_forces<scalar_lanes>(Law{}, steel_coefficients<Law, T>(), s.store, s.pairs(), h3,
                                     dt, pf);
@@ -244,9 +244,16 @@ TEST_CASE_TEMPLATE("add_pair_forces accumulates the per-pair results, batch equa
   for (std::size_t p = 0; p < s.store.size(); ++p)
     fscale = std::max(fscale, f[p].norm()), tscale = std::max(tscale, tq[p].norm());
   REQUIRE(fscale > 0);
+  // accumulate_pair_forces on the per-pair results makes the same sums in the same order (equal
+  // up to FMA contraction, which the compiler may choose differently in the two instantiations).
+  auto u = s;
+  u.store.clear_forces();
+  accumulate_pair_forces(u.pairs(), pf, u.store);
   for (std::size_t p = 0; p < s.store.size(); ++p) {
-    CHECK((s.store.force[p] - f[p]).norm() == T(0));  // same sums in the same order
-    CHECK((s.store.torque[p] - tq[p]).norm() == T(0));
+    CHECK((s.store.force[p] - u.store.force[p]).norm() <= T(4) * eps<T>() * fscale);
+    CHECK((s.store.torque[p] - u.store.torque[p]).norm() <= T(4) * eps<T>() * tscale);
+    CHECK((s.store.force[p] - f[p]).norm() <= T(64) * eps<T>() * fscale);
+    CHECK((s.store.torque[p] - tq[p]).norm() <= T(64) * eps<T>() * std::max(tscale, T(1e-30)));
     CHECK((t.store.force[p] - f[p]).norm() <= T(64) * eps<T>() * fscale);
     CHECK((t.store.torque[p] - tq[p]).norm() <= T(64) * eps<T>() * std::max(tscale, T(1e-30)));
   }

@@ -15,8 +15,9 @@
 // Gathers are scalar loads into an aligned lane buffer then one aligned load (faster than
 // hardware gathers on the machines measured, benchmarks/contact_kernels/RESULTS.md).
 // Accumulation is conflict-free by construction: each batch's results are added to the
-// particles by a scalar pass over its lanes in pair order, so the sums are made in the same
-// order as the scalar loop's and are deterministic.
+// particles by a scalar pass over its lanes in pair order (runs of equal first index summed in
+// registers first, RunAccumulator), so the sums are the same as the scalar loop's and are
+// deterministic.
 //
 // The particles are reached through the ParticleAccess concept, so a host solver's own arrays
 // (any layout) are used in place; ParticleStore is one model (StoreAccess), StridedParticles
@@ -27,6 +28,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <type_traits>
+#include <utility>
 #include <xsimd/xsimd.hpp>
 
 #include "peendem/contact/contact_law.hpp"
@@ -40,6 +42,14 @@
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wuninitialized"
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
+
+// The hot helpers must be inlined into the loop (batches kept in registers); GCC's heuristics
+// otherwise outline some of them and pass batches through memory.
+#if defined(__GNUC__)
+#define PEENDEM_PAIR_INLINE [[gnu::always_inline]] inline
+#else
+#define PEENDEM_PAIR_INLINE inline
 #endif
 
 namespace peendem {
@@ -59,6 +69,19 @@ concept ParticleAccess = requires(A& a, const A& ca, std::size_t i,
   { ca.radius(i) } -> std::convertible_to<typename A::scalar_type>;
   a.add_force(i, v);
   a.add_torque(i, v);
+};
+
+/// Unit-stride component arrays of a ParticleAccess that has them (optional `soa()`).
+template <class T>
+struct SoaArrays {
+  const T* position[3];
+  const T* velocity[3];
+  const T* angular_velocity[3];
+  const T* radius;
+};
+template <class A>
+concept HasSoaArrays = requires(const A& a) {
+  { a.soa() } -> std::same_as<SoaArrays<typename A::scalar_type>>;
 };
 
 /// ParticleStore as a ParticleAccess (pointers taken at construction: do not add or remove
@@ -81,6 +104,10 @@ public:
   T radius(std::size_t i) const noexcept { return r_[i]; }
   void add_force(std::size_t i, const Vec3<T>& f) noexcept {
     f_[0][i] += f.x, f_[1][i] += f.y, f_[2][i] += f.z;
+  }
+  /// Unit-stride component arrays: lets the batch loop use hardware gathers (SoaArrays).
+  SoaArrays<T> soa() const noexcept {
+    return {{x_[0], x_[1], x_[2]}, {v_[0], v_[1], v_[2]}, {w_[0], w_[1], w_[2]}, r_};
   }
   void add_torque(std::size_t i, const Vec3<T>& t) noexcept {
     t_[0][i] += t.x, t_[1][i] += t.y, t_[2][i] += t.z;
@@ -249,11 +276,20 @@ struct PairForces {
 // ---------------------------------------------------------------------------------------------
 // Lanes
 
+/// How a batch's lanes are filled from particles that expose unit-stride arrays (soa()):
+/// scalar loads into a lane buffer, or the architecture's gather instruction. Other particle
+/// containers always use scalar loads.
+enum class gather_mode { scalar_loads, hardware };
+
 /// One pair at a time (S = T).
-struct scalar_lanes {};
+struct scalar_lanes {
+  static constexpr gather_mode gather = gather_mode::scalar_loads;
+};
 /// xsimd batches of the given architecture (compiled for it: see RESULTS.md for dispatch).
-template <class Arch = xsimd::default_arch>
-struct simd_lanes {};
+template <class Arch = xsimd::default_arch, gather_mode Gather = gather_mode::scalar_loads>
+struct simd_lanes {
+  static constexpr gather_mode gather = Gather;
+};
 
 namespace detail {
 
@@ -263,8 +299,8 @@ template <class T>
 struct lane_type<scalar_lanes, T> {
   using type = T;
 };
-template <class Arch, class T>
-struct lane_type<simd_lanes<Arch>, T> {
+template <class Arch, gather_mode G, class T>
+struct lane_type<simd_lanes<Arch, G>, T> {
   using type = xsimd::batch<T, Arch>;
 };
 
@@ -283,7 +319,7 @@ struct lane_io<xsimd::batch<T, A>> {
 };
 
 template <class S, class T>
-ContactCoefficients<S> broadcast(const ContactCoefficients<T>& c) {
+PEENDEM_PAIR_INLINE ContactCoefficients<S> broadcast(const ContactCoefficients<T>& c) {
   return {S(c.stiffness),      S(c.sqrt_mass_stiffness), S(c.normal_damping),
           S(c.shear_stiffness_factor), S(c.effective_mass), S(c.tangential_damping),
           S(c.friction)};
@@ -299,20 +335,35 @@ struct BlockOutput {
   alignas(64) T force[3][W], torque_i[3][W], torque_j[3][W];
 };
 
+/// The particle data of a block of pairs, one lane per pair.
+template <class S>
+struct LaneInput {
+  Vec3<S> xi, xj, vi, vj, wi, wj;
+  S ri, rj;
+};
+
+/// Which particle fields a pass reads.
+template <bool Velocity, bool Rotation>
+struct fields {
+  static constexpr bool velocity = Velocity;
+  static constexpr bool tangential = Rotation;
+};
+using geometry_fields = fields<false, false>;
 template <class Law>
 struct law_needs {
   using Tangential = typename Law::tangential_law;
   /// Rotation enters only the tangential part ((w x n) . n = 0), velocity only damping and it.
   static constexpr bool tangential = !std::is_same_v<Tangential, NoTangential>;
   static constexpr bool velocity = Law::damping_rule::damped || tangential;
+  using type = fields<velocity, tangential>;
 };
 
-/// Loads lanes [0, count) of the block from the particles; lanes beyond count get zero radius
-/// at the origin, so they compute delta = 0 (not in contact) and stay finite.
-template <class Law, class T, std::size_t W, class Access>
-void gather_block(const Access& p, const std::uint32_t* first, const std::uint32_t* second,
-                  std::size_t count, BlockInput<T, W>& in) {
-  using need = law_needs<Law>;
+/// Loads lanes [0, count) of the block from the particles into lane buffers; lanes beyond count
+/// get zero radius at the origin, so they compute delta = 0 (not in contact) and stay finite.
+template <class Need, class T, std::size_t W, class Access>
+PEENDEM_PAIR_INLINE void gather_block(const Access& p, const std::uint32_t* first,
+                                      const std::uint32_t* second, std::size_t count,
+                                      BlockInput<T, W>& in) {
   auto put = [](T (&dst)[3][W], std::size_t l, const Vec3<T>& v) {
     dst[0][l] = v.x, dst[1][l] = v.y, dst[2][l] = v.z;
   };
@@ -322,11 +373,11 @@ void gather_block(const Access& p, const std::uint32_t* first, const std::uint32
     put(in.xj, l, p.position(j));
     in.ri[l] = p.radius(i);
     in.rj[l] = p.radius(j);
-    if constexpr (need::velocity) {
+    if constexpr (Need::velocity) {
       put(in.vi, l, p.velocity(i));
       put(in.vj, l, p.velocity(j));
     }
-    if constexpr (need::tangential) {
+    if constexpr (Need::tangential) {
       put(in.wi, l, p.angular_velocity(i));
       put(in.wj, l, p.angular_velocity(j));
     }
@@ -339,38 +390,142 @@ void gather_block(const Access& p, const std::uint32_t* first, const std::uint32
   }
 }
 
-/// The physics of a block of pairs, written once over S (T or a batch).
-template <class S, class Law, class T, std::size_t W>
-void pair_block(const Law& law, const ContactCoefficients<S>& c, const BlockInput<T, W>& in,
-                typename Law::template History<S>& history, S dt, BlockOutput<T, W>& out) {
+template <class S, class Need, class T, std::size_t W>
+PEENDEM_PAIR_INLINE LaneInput<S> load_block(const BlockInput<T, W>& in) {
   using io = lane_io<S>;
-  using need = law_needs<Law>;
-  using std::sqrt;
   auto load3 = [](const T (&a)[3][W]) {
     return Vec3<S>{io::load(a[0]), io::load(a[1]), io::load(a[2])};
   };
-  auto store3 = [](T (&a)[3][W], const Vec3<S>& v) {
-    io::store(a[0], v.x), io::store(a[1], v.y), io::store(a[2], v.z);
-  };
-  const S zero(0), one(1);
-  const Vec3<S> zero3{zero, zero, zero};
+  LaneInput<S> l;
+  l.xi = load3(in.xi), l.xj = load3(in.xj);
+  l.ri = io::load(in.ri), l.rj = io::load(in.rj);
+  if constexpr (Need::velocity) l.vi = load3(in.vi), l.vj = load3(in.vj);
+  if constexpr (Need::tangential) l.wi = load3(in.wi), l.wj = load3(in.wj);
+  return l;
+}
 
-  const Vec3<S> d = load3(in.xi) - load3(in.xj);
+/// A full block built in registers from scalar loads (no round trip through a lane buffer,
+/// whose scalar stores would keep the wide load from forwarding).
+template <class B, class F, std::size_t... L>
+PEENDEM_PAIR_INLINE B lanes_from(const F& get, std::index_sequence<L...>) {
+  return B{get(L)...};
+}
+template <class B, class Need, class Access>
+PEENDEM_PAIR_INLINE LaneInput<B> load_lanes(const Access& p, const std::uint32_t* first,
+                                            const std::uint32_t* second) {
+  constexpr auto seq = std::make_index_sequence<B::size>{};
+  auto v3 = [&](auto field, const std::uint32_t* idx) {
+    return Vec3<B>{lanes_from<B>([&](std::size_t l) { return field(idx[l]).x; }, seq),
+                   lanes_from<B>([&](std::size_t l) { return field(idx[l]).y; }, seq),
+                   lanes_from<B>([&](std::size_t l) { return field(idx[l]).z; }, seq)};
+  };
+  auto pos = [&](std::size_t i) { return p.position(i); };
+  LaneInput<B> l;
+  l.xi = v3(pos, first), l.xj = v3(pos, second);
+  l.ri = lanes_from<B>([&](std::size_t k) { return p.radius(first[k]); }, seq);
+  l.rj = lanes_from<B>([&](std::size_t k) { return p.radius(second[k]); }, seq);
+  if constexpr (Need::velocity) {
+    auto vel = [&](std::size_t i) { return p.velocity(i); };
+    l.vi = v3(vel, first), l.vj = v3(vel, second);
+  }
+  if constexpr (Need::tangential) {
+    auto ang = [&](std::size_t i) { return p.angular_velocity(i); };
+    l.wi = v3(ang, first), l.wj = v3(ang, second);
+  }
+  return l;
+}
+
+/// Hardware gathers from unit-stride arrays (a full block of W = B::size pairs).
+template <class B, class Need, class T>
+PEENDEM_PAIR_INLINE LaneInput<B> gather_lanes(const SoaArrays<T>& a, const std::uint32_t* first,
+                                              const std::uint32_t* second) {
+  using A = typename B::arch_type;
+  using index_type = std::conditional_t<sizeof(T) == 8, std::int64_t, std::int32_t>;
+  using I = xsimd::batch<index_type, A>;
+  static_assert(I::size == B::size);
+  const I ii = I::load_unaligned(first), jj = I::load_unaligned(second);
+  auto g3 = [](const T* const (&c)[3], const I& idx) {
+    return Vec3<B>{B::gather(c[0], idx), B::gather(c[1], idx), B::gather(c[2], idx)};
+  };
+  LaneInput<B> l;
+  l.xi = g3(a.position, ii), l.xj = g3(a.position, jj);
+  l.ri = B::gather(a.radius, ii), l.rj = B::gather(a.radius, jj);
+  if constexpr (Need::velocity) l.vi = g3(a.velocity, ii), l.vj = g3(a.velocity, jj);
+  if constexpr (Need::tangential)
+    l.wi = g3(a.angular_velocity, ii), l.wj = g3(a.angular_velocity, jj);
+  return l;
+}
+
+/// Lanes [0, count) of the pairs (first[l], second[l]) by the chosen route.
+template <class S, class Need, gather_mode Gather, class Access>
+PEENDEM_PAIR_INLINE LaneInput<S> lanes_of(const Access& p, const std::uint32_t* first,
+                                          const std::uint32_t* second, std::size_t count) {
+  using T = typename Access::scalar_type;
+  constexpr std::size_t W = lane_io<S>::width;
+  if constexpr (W > 1) {
+    if (count == W) {
+      if constexpr (HasSoaArrays<Access> && Gather == gather_mode::hardware)
+        return gather_lanes<S, Need>(p.soa(), first, second);
+      else
+        return load_lanes<S, Need>(p, first, second);
+    }
+  }
+  BlockInput<T, W> in;
+  gather_block<Need>(p, first, second, count, in);
+  return load_block<S, Need>(in);
+}
+
+/// Unit normal from j to i (+z when the centres coincide) and overlap delta.
+template <class S>
+struct PairGeometry {
+  Vec3<S> normal;
+  S overlap;
+};
+template <class S>
+PEENDEM_PAIR_INLINE PairGeometry<S> pair_geometry(const LaneInput<S>& in) {
+  using std::sqrt;
+  const S zero(0), one(1);
+  const Vec3<S> d = in.xi - in.xj;
   const S dist = sqrt(dot(d, d));
   const auto apart = dist > zero;
   const S inv_dist = one / select(apart, dist, one);
-  const Vec3<S> n = select(apart, inv_dist * d, Vec3<S>{zero, zero, one});
-  const S ri = io::load(in.ri), rj = io::load(in.rj);
-  const S overlap = ri + rj - dist;
+  return {select(apart, inv_dist * d, Vec3<S>{zero, zero, one}), in.ri + in.rj - dist};
+}
+
+/// Contact test of the first pass, (r_i + r_j)^2 - |d|^2 > 0: the sign of delta without the
+/// square root. At the touch (|delta| of an ulp) it may decide differently from delta > 0; the
+/// contact dropped or kept there carries no elastic force, and the same test serves scalar and
+/// batch paths, so both list the same pairs.
+template <class S>
+PEENDEM_PAIR_INLINE S pair_contact_measure(const LaneInput<S>& in) {
+  const Vec3<S> d = in.xi - in.xj;
+  const S reach = in.ri + in.rj;
+  return reach * reach - dot(d, d);
+}
+
+/// The physics of a block of pairs, written once over S (T or a batch).
+template <class S, class Law, class T, std::size_t W>
+PEENDEM_PAIR_INLINE void pair_block(const Law& law, const ContactCoefficients<S>& c,
+                                    const LaneInput<S>& in,
+                                    typename Law::template History<S>& history, S dt,
+                                    BlockOutput<T, W>& out) {
+  using io = lane_io<S>;
+  using need = law_needs<Law>;
+  auto store3 = [](T (&a)[3][W], const Vec3<S>& v) {
+    io::store(a[0], v.x), io::store(a[1], v.y), io::store(a[2], v.z);
+  };
+  const S zero(0);
+  const Vec3<S> zero3{zero, zero, zero};
+  const auto [n, overlap] = pair_geometry(in);
   const auto touching = overlap > zero;
 
   Vec3<S> v = zero3;
-  if constexpr (need::velocity) v = load3(in.vi) - load3(in.vj);
+  if constexpr (need::velocity) v = in.vi - in.vj;
   S arm_i = zero, arm_j = zero;
   if constexpr (need::tangential) {
-    arm_i = ri - S(0.5) * overlap;
-    arm_j = rj - S(0.5) * overlap;
-    v = v - cross(arm_i * load3(in.wi) + arm_j * load3(in.wj), n);
+    arm_i = in.ri - S(0.5) * overlap;
+    arm_j = in.rj - S(0.5) * overlap;
+    v = v - cross(arm_i * in.wi + arm_j * in.wj, n);
   }
   const ContactKinematics<S> kin{overlap, n, v};
   const auto f = law.evaluate(c, kin, history, dt);
@@ -389,79 +544,154 @@ void pair_block(const Law& law, const ContactCoefficients<S>& c, const BlockInpu
   }
 }
 
-/// Reads (and after pair_block writes) the history of pairs [k, k + count).
+/// Reads and writes the history of the pairs pair[0 .. count) (scattered pair indices).
 template <class S, class Law, class T, class H>
 struct BlockHistory {
   using slots = HistorySlots<typename Law::tangential_law>;
-  using io = lane_io<S>;
-  static constexpr std::size_t W = io::width;
+  static constexpr std::size_t W = lane_io<S>::width;
 
-  static typename Law::template History<S> load(const H& h, std::size_t k, std::size_t count) {
-    if constexpr (!Law::needs_history) {
-      return {};
-    } else {
-      S s[slots::count];
-      for (int q = 0; q < slots::count; ++q) {
-        const T* src = h.slot(q) + k;
-        if constexpr (W == 1) {
-          s[q] = *src;
-        } else if (count == W) {
-          s[q] = S::load_unaligned(src);
-        } else {
-          alignas(64) T buf[W] = {};
-          for (std::size_t l = 0; l < count; ++l) buf[l] = src[l];
-          s[q] = S::load_aligned(buf);
-        }
+  PEENDEM_PAIR_INLINE static typename Law::template History<S> load(const H& h,
+                                                                     const std::uint32_t* pair,
+                                                                     std::size_t count) {
+    S s[slots::count];
+    for (int q = 0; q < slots::count; ++q) {
+      const T* src = h.slot(q);
+      if constexpr (W == 1) {
+        s[q] = src[pair[0]];
+      } else {
+        alignas(64) T buf[W] = {};
+        for (std::size_t l = 0; l < count; ++l) buf[l] = src[pair[l]];
+        s[q] = S::load_aligned(buf);
       }
-      return slots::from_slots(static_cast<const S*>(s));
     }
+    return slots::from_slots(static_cast<const S*>(s));
   }
-  static void store(H& h, std::size_t k, std::size_t count,
-                    const typename Law::template History<S>& value) {
-    if constexpr (Law::needs_history) {
-      S s[slots::count];
-      slots::to_slots(value, s);
-      for (int q = 0; q < slots::count; ++q) {
-        T* dst = h.slot(q) + k;
-        if constexpr (W == 1) {
-          *dst = s[q];
-        } else if (count == W) {
-          s[q].store_unaligned(dst);
-        } else {
-          alignas(64) T buf[W];
-          s[q].store_aligned(buf);
-          for (std::size_t l = 0; l < count; ++l) dst[l] = buf[l];
-        }
+  PEENDEM_PAIR_INLINE static void store(H& h, const std::uint32_t* pair, std::size_t count,
+                                        const typename Law::template History<S>& value) {
+    S s[slots::count];
+    slots::to_slots(value, s);
+    for (int q = 0; q < slots::count; ++q) {
+      T* dst = h.slot(q);
+      if constexpr (W == 1) {
+        dst[pair[0]] = s[q];
+      } else {
+        alignas(64) T buf[W];
+        s[q].store_aligned(buf);
+        for (std::size_t l = 0; l < count; ++l) dst[pair[l]] = buf[l];
       }
     }
   }
 };
 
-/// The loop: for each block of W pairs, gather, evaluate, then hand the block's results to
-/// `emit(k, count, out)`.
+/// Pairs per chunk of the two-pass loop (its index lists stay in L1).
+inline constexpr std::size_t pair_chunk = 512;
+
+/// The loop, in chunks of candidate pairs and two passes per chunk:
+///  1. overlap of every candidate (positions and radii only); the pairs in contact are listed
+///     without branches, and the history of the others is reset to zero;
+///  2. the law on the listed pairs only, W at a time, handing each block's results to
+///     `emit(first, second, pair, count, out)` (pair = positions in the candidate list).
+/// Most candidates of a Verlet list are not in contact (~60 % in a dense packing): pass 2 does
+/// the expensive gathers, physics and scatter for contacts only.
 template <class Lanes, class Law, class T, class Access, class H, class Emit>
 void pair_loop(const Law& law, const ContactCoefficients<T>& coefficients, const Access& particles,
                const PairList& pairs, H* history, T dt, Emit&& emit) {
   using S = typename lane_type<Lanes, T>::type;
   constexpr std::size_t W = lane_io<S>::width;
+  constexpr gather_mode Gather = Lanes::gather;
+  using need = typename law_needs<Law>::type;
   using hist = BlockHistory<S, Law, T, H>;
+  static_assert(pair_chunk % W == 0);
   const ContactCoefficients<S> c = broadcast<S>(coefficients);
   const S dt_lanes(dt);
-  BlockInput<T, W> in;
   BlockOutput<T, W> out;
   if constexpr (!law_needs<Law>::tangential)
     for (int q = 0; q < 3; ++q)
       for (std::size_t l = 0; l < W; ++l) out.torque_i[q][l] = out.torque_j[q][l] = T(0);
-  for (std::size_t k = 0; k < pairs.size; k += W) {
-    const std::size_t count = pairs.size - k < W ? pairs.size - k : W;
-    gather_block<Law>(particles, pairs.first + k, pairs.second + k, count, in);
-    typename Law::template History<S> h{};
-    if constexpr (Law::needs_history) h = hist::load(*history, k, count);
-    pair_block<S>(law, c, in, h, dt_lanes, out);
-    if constexpr (Law::needs_history) hist::store(*history, k, count, h);
-    emit(k, count, out);
+  alignas(64) std::uint32_t sel_first[pair_chunk], sel_second[pair_chunk], sel_pair[pair_chunk + W];
+  alignas(64) T overlap_buf[W];
+
+  for (std::size_t k0 = 0; k0 < pairs.size; k0 += pair_chunk) {
+    const std::size_t m = pairs.size - k0 < pair_chunk ? pairs.size - k0 : pair_chunk;
+    std::size_t listed = 0;
+    for (std::size_t k = k0; k < k0 + m; k += W) {
+      const std::size_t count = k0 + m - k < W ? k0 + m - k : W;
+      const auto lanes =
+          lanes_of<S, geometry_fields, Gather>(particles, pairs.first + k, pairs.second + k, count);
+      const S measure = pair_contact_measure(lanes);
+      lane_io<S>::store(overlap_buf, measure);
+      for (std::size_t l = 0; l < count; ++l) {
+        sel_pair[listed] = std::uint32_t(k + l);  // branch-free: kept only if touching
+        listed += overlap_buf[l] > T(0);
+      }
+      if constexpr (Law::needs_history) {
+        for (int q = 0; q < H::slot_count; ++q) {
+          T* h = history->slot(q) + k;
+          if constexpr (W > 1) {
+            if (count == W) {
+              xsimd::select(measure > S(0), S::load_unaligned(h), S(0)).store_unaligned(h);
+              continue;
+            }
+          }
+          for (std::size_t l = 0; l < count; ++l) h[l] = overlap_buf[l] > T(0) ? h[l] : T(0);
+        }
+      }
+    }
+    for (std::size_t l = 0; l < listed; ++l)
+      sel_first[l] = pairs.first[sel_pair[l]], sel_second[l] = pairs.second[sel_pair[l]];
+    for (std::size_t k = 0; k < listed; k += W) {
+      const std::size_t count = listed - k < W ? listed - k : W;
+      const auto lanes =
+          lanes_of<S, need, Gather>(particles, sel_first + k, sel_second + k, count);
+      typename Law::template History<S> h{};
+      if constexpr (Law::needs_history) h = hist::load(*history, sel_pair + k, count);
+      pair_block<S>(law, c, lanes, h, dt_lanes, out);
+      if constexpr (Law::needs_history) hist::store(*history, sel_pair + k, count, h);
+      emit(sel_first + k, sel_second + k, sel_pair + k, count, out);
+    }
   }
 }
+
+/// Adds pair results to the particles in pair order. A run of consecutive pairs with the same
+/// first particle is summed in registers and added to it once: on an i-major list this breaks
+/// the chain of read-modify-writes on one particle (each waiting for the store before), the
+/// bottleneck of a naive scatter. The sums are the same whatever the lane width.
+template <class Access>
+struct RunAccumulator {
+  using T = typename Access::scalar_type;
+  Access& p;
+  std::size_t current = std::size_t(-1);
+  Vec3<T> force{T(0), T(0), T(0)}, torque{T(0), T(0), T(0)};
+  bool torques = false;
+
+  PEENDEM_PAIR_INLINE void flush() {
+    if (current == std::size_t(-1)) return;
+    p.add_force(current, force);
+    if (torques) p.add_torque(current, torque);
+    current = std::size_t(-1);
+  }
+  PEENDEM_PAIR_INLINE void add(std::size_t i, std::size_t j, const Vec3<T>& f) {
+    if (i != current) {
+      flush();
+      current = i, force = f;
+    } else {
+      force = force + f;
+    }
+    p.add_force(j, -f);
+  }
+  PEENDEM_PAIR_INLINE void add(std::size_t i, std::size_t j, const Vec3<T>& f, const Vec3<T>& ti,
+                               const Vec3<T>& tj) {
+    torques = true;
+    if (i != current) {
+      flush();
+      current = i, force = f, torque = ti;
+    } else {
+      force = force + f, torque = torque + ti;
+    }
+    p.add_force(j, -f);
+    p.add_torque(j, tj);
+  }
+};
 
 template <class T, class Law>
 void check_history(const PairHistory<T, typename Law::tangential_law>& history, std::size_t pairs) {
@@ -498,21 +728,21 @@ void add_pair_forces(const Law& law, const ContactCoefficients<T>& coefficients,
   auto&& p = detail::access_of(particles);
   static_assert(std::is_same_v<typename std::remove_cvref_t<decltype(p)>::scalar_type, T>,
                 "the particles' scalar_type must be the coefficients' T");
+  detail::RunAccumulator<std::remove_cvref_t<decltype(p)>> acc{p};
   detail::pair_loop<Lanes>(law, coefficients, p, pairs, &history, dt,
-                           [&](std::size_t k, std::size_t count, const auto& out) {
+                           [&](const std::uint32_t* first, const std::uint32_t* second,
+                               const std::uint32_t*, std::size_t count, const auto& out) {
                              for (std::size_t l = 0; l < count; ++l) {
-                               const std::size_t i = pairs.first[k + l], j = pairs.second[k + l];
                                const Vec3<T> f{out.force[0][l], out.force[1][l], out.force[2][l]};
-                               p.add_force(i, f);
-                               p.add_force(j, -f);
-                               if constexpr (detail::law_needs<Law>::tangential) {
-                                 p.add_torque(i, {out.torque_i[0][l], out.torque_i[1][l],
-                                                  out.torque_i[2][l]});
-                                 p.add_torque(j, {out.torque_j[0][l], out.torque_j[1][l],
-                                                  out.torque_j[2][l]});
-                               }
+                               if constexpr (detail::law_needs<Law>::tangential)
+                                 acc.add(first[l], second[l], f,
+                                         {out.torque_i[0][l], out.torque_i[1][l], out.torque_i[2][l]},
+                                         {out.torque_j[0][l], out.torque_j[1][l], out.torque_j[2][l]});
+                               else
+                                 acc.add(first[l], second[l], f);
                              }
                            });
+  acc.flush();
 }
 
 /// The same for laws without per-pair history (no tangential law, or one without memory).
@@ -532,14 +762,15 @@ void compute_pair_forces(const Law& law, const ContactCoefficients<T>& coefficie
                          pair_history_t<Law, T>& history, T dt, PairForces<T>& out) {
   detail::check_history<T, Law>(history, pairs.size);
   auto&& p = detail::access_of(particles);
-  if (out.size() != pairs.size) out.resize(pairs.size);
+  out.resize(pairs.size);  // pairs not in contact keep zero
   detail::pair_loop<Lanes>(law, coefficients, p, pairs, &history, dt,
-                           [&](std::size_t k, std::size_t count, const auto& block) {
+                           [&](const std::uint32_t*, const std::uint32_t*,
+                               const std::uint32_t* pair, std::size_t count, const auto& block) {
                              for (int c = 0; c < 3; ++c)
                                for (std::size_t l = 0; l < count; ++l) {
-                                 out.force[c][k + l] = block.force[c][l];
-                                 out.torque_first[c][k + l] = block.torque_i[c][l];
-                                 out.torque_second[c][k + l] = block.torque_j[c][l];
+                                 out.force[c][pair[l]] = block.force[c][l];
+                                 out.torque_first[c][pair[l]] = block.torque_i[c][l];
+                                 out.torque_second[c][pair[l]] = block.torque_j[c][l];
                                }
                            });
 }
@@ -549,21 +780,22 @@ template <class T, class Particles>
 void accumulate_pair_forces(const PairList& pairs, const PairForces<T>& forces,
                             Particles&& particles, bool with_torques = true) {
   auto&& p = detail::access_of(particles);
+  detail::RunAccumulator<std::remove_cvref_t<decltype(p)>> acc{p};
   for (std::size_t k = 0; k < pairs.size; ++k) {
-    const std::size_t i = pairs.first[k], j = pairs.second[k];
     const Vec3<T> f{forces.force[0][k], forces.force[1][k], forces.force[2][k]};
-    p.add_force(i, f);
-    p.add_force(j, -f);
-    if (with_torques) {
-      p.add_torque(i, {forces.torque_first[0][k], forces.torque_first[1][k],
-                       forces.torque_first[2][k]});
-      p.add_torque(j, {forces.torque_second[0][k], forces.torque_second[1][k],
-                       forces.torque_second[2][k]});
-    }
+    if (with_torques)
+      acc.add(pairs.first[k], pairs.second[k], f,
+              {forces.torque_first[0][k], forces.torque_first[1][k], forces.torque_first[2][k]},
+              {forces.torque_second[0][k], forces.torque_second[1][k], forces.torque_second[2][k]});
+    else
+      acc.add(pairs.first[k], pairs.second[k], f);
   }
+  acc.flush();
 }
 
 }  // namespace peendem
+
+#undef PEENDEM_PAIR_INLINE
 
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic pop
