@@ -1,0 +1,73 @@
+// peendem/observe/impact_log.hpp: the record of every shot-target impact, one row per contact
+// episode, in the order the episodes ended. SI units (s, m, m/s, N, J); angles in degrees.
+#pragma once
+
+#include <charconv>
+#include <cstddef>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include "peendem/observe/events.hpp"
+
+namespace peendem {
+
+namespace detail {
+/// Shortest text that reads back to the same value (std::to_chars): logs compare byte by byte.
+template <class T>
+void write_number(std::ostream& out, T value) {
+  char buffer[64];
+  const auto result = std::to_chars(buffer, buffer + sizeof buffer, value);
+  out.write(buffer, result.ptr - buffer);
+}
+}  // namespace detail
+
+template <class T = double>
+class ImpactLog {
+public:
+  void on_target_impact(const TargetImpact<T>& impact) { records_.push_back(impact); }
+
+  [[nodiscard]] const std::vector<TargetImpact<T>>& records() const noexcept { return records_; }
+  [[nodiscard]] std::size_t size() const noexcept { return records_.size(); }
+  void clear() { records_.clear(); }
+
+  /// The CSV header line (no newline).
+  static std::string csv_header() {
+    return "shot_id,time_s,x_m,y_m,z_m,vx_m_s,vy_m_s,vz_m_s,impact_speed_m_s,normal_speed_m_s,"
+           "tangential_speed_m_s,impact_angle_deg,peak_normal_force_N,spot_count,"
+           "normal_restitution,tangential_restitution,duration_s,energy_loss_J,"
+           "rebound_vx_m_s,rebound_vy_m_s,rebound_vz_m_s";
+  }
+
+  /// Header line, then one line per impact; numbers in shortest round-trip form.
+  void write_csv(std::ostream& out) const {
+    out << csv_header() << '\n';
+    for (const TargetImpact<T>& r : records_) {
+      out << r.shot_id;
+      const T values[] = {r.time,
+                          r.point.x(),
+                          r.point.y(),
+                          r.point.z(),
+                          r.velocity.x(),
+                          r.velocity.y(),
+                          r.velocity.z(),
+                          r.impact_speed,
+                          r.normal_speed,
+                          r.tangential_speed,
+                          r.impact_angle,
+                          r.peak_normal_force};
+      for (T v : values) out << ',', detail::write_number(out, v);
+      out << ',' << r.spot_count;
+      const T rest[] = {r.normal_restitution, r.tangential_restitution, r.duration,
+                        r.energy_loss,        r.rebound_velocity.x(),   r.rebound_velocity.y(),
+                        r.rebound_velocity.z()};
+      for (T v : rest) out << ',', detail::write_number(out, v);
+      out << '\n';
+    }
+  }
+
+private:
+  std::vector<TargetImpact<T>> records_;
+};
+
+}  // namespace peendem

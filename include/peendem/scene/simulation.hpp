@@ -1,0 +1,572 @@
+// peendem/scene/simulation.hpp: the shot-peening scene assembled from policies at compile time:
+// a contact law, a shot-target restitution model, a pair source for shot-shot contacts, an
+// emitter and any number of observers. SI units (s, m, m/s, kg, N, J); angles in degrees.
+//
+// Target. The flat top face of the target at z = target_height with outward normal +z, of
+// half-width `target_half_width` in x and y (the paper's 30 mm cube: 15e-3; default infinite):
+// a shot whose centre lies over the face and within R of it is in contact. Edges and the
+// cube's sides are not modelled (a first slice; geometry/ will supply them). Shots whose
+// centre leaves the domain box are removed.
+//
+// Time step: velocity Verlet, kick-drift-kick at a fixed dt, as integrate/binary_impact.hpp:
+//   kick dt/2 (forces of the last evaluation) -> drift dt -> emit -> remove shots outside the
+//   domain -> update pairs -> evaluate forces with the half-step velocities -> end finished
+//   contact episodes (observers) -> kick dt/2.
+// Emitted shots enter at the end of the drift, advanced ballistically by the emitter.
+//
+// Contact episodes. Shot-target contacts are keyed by the shot's stable id, shot-shot contacts
+// by the id pair, so swap-removal does not disturb them. At the first step in contact the
+// coefficients are fixed: the shot-target CoR comes from the restitution model with the
+// ImpactInfo of that step (speed, angle, and the spot count from a SpotCounter, which exists
+// only if the model needs_spot_count); shot-shot contacts use `shot_shot_restitution`. The
+// tangential spring is stored only if the law needs_history; the shot-shot contact map exists
+// only if the pair source needs_pairs (static checks in tests/scene/test_simulation.cpp).
+//
+// Energy book-keeping. A kick of length h changes a body's kinetic energy by exactly
+//   1/2 m |v + h F/m|^2 - 1/2 m |v|^2 = h F . v_bar,   v_bar = v + h F/(2m)
+// (likewise h tau . w_bar for rotation), which is linear in F for the fixed v_bar of that kick,
+// so the change splits exactly into one share per contact and one for gravity. Each episode
+// sums its shares (its `energy_loss` is minus the sum); the ledger sums all of them with the
+// kinetic energy of emitted and removed shots, so that
+//   KE(now) = emitted - removed + gravity work + shot-target work + shot-shot work
+// holds to rounding. What is booked is the kinetic energy each contact removed over its
+// episode: damping and friction, plus the explicit scheme's non-conservation of the elastic
+// part (small at the paper's ~13 steps per contact, not zero).
+#pragma once
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <numbers>
+#include <string>
+#include <tuple>
+#include <type_traits>
+#include <unordered_map>
+#include <utility>
+#include <vector>
+
+#include "peendem/contact/contact_law.hpp"
+#include "peendem/core/effective.hpp"
+#include "peendem/core/error.hpp"
+#include "peendem/core/material.hpp"
+#include "peendem/core/particles.hpp"
+#include "peendem/emit/emitter.hpp"
+#include "peendem/observe/events.hpp"
+#include "peendem/restitution/impact_info.hpp"
+#include "peendem/restitution/spot_counter.hpp"
+
+namespace peendem {
+
+template <class T = double>
+struct SceneSettings {
+  using Vector3 = Eigen::Matrix<T, 3, 1>;
+  static constexpr T infinity = std::numeric_limits<T>::infinity();
+
+  T time_step = std::numeric_limits<T>::quiet_NaN();  ///< dt (s), must be set
+  Material<T> shot_material = Material<T>::steel();
+  Material<T> target_material = Material<T>::steel();
+  T target_height = T(0);                 ///< z of the target face (m)
+  T target_half_width = infinity;         ///< face extent in x and y around the origin (m)
+  T shot_target_friction = T(0);          ///< Coulomb mu, shot-target
+  T shot_shot_friction = T(0);            ///< Coulomb mu, shot-shot
+  T shot_shot_restitution = T(0.5);       ///< normal and tangential CoR, shot-shot (paper: 0.5)
+  Vector3 gravity = Vector3::Zero();      ///< m/s^2
+  Vector3 domain_lower = Vector3::Constant(-infinity);  ///< shots with centre outside are removed
+  Vector3 domain_upper = Vector3::Constant(infinity);
+  T influence_radius = T(0.58e-3);        ///< spot counter's region of influence (m)
+  std::size_t shot_limit = std::numeric_limits<std::size_t>::max();  ///< shots beyond are dropped
+};
+
+/// Kinetic-energy ledger of the scene (J); see the header comment.
+template <class T = double>
+struct EnergyLedger {
+  T emitted = T(0);           ///< kinetic energy of shots when they entered
+  T removed = T(0);           ///< kinetic energy of shots when they left the domain
+  T gravity_work = T(0);
+  T shot_target_work = T(0);  ///< kinetic-energy change by shot-target contacts (<= 0 lost)
+  T shot_shot_work = T(0);
+  /// What the balance says the kinetic energy is now.
+  [[nodiscard]] T expected_kinetic_energy() const noexcept {
+    return emitted - removed + gravity_work + shot_target_work + shot_shot_work;
+  }
+};
+
+/// When run() stops (any one that holds).
+template <class T = double>
+struct StopConditions {
+  T simulated_time = std::numeric_limits<T>::infinity();  ///< stop at time >= this (s)
+  std::size_t shots_emitted = std::numeric_limits<std::size_t>::max();  ///< stop once emitted
+  /// Stop once the shot limit (SceneSettings::shot_limit) is reached and no shot is left.
+  bool drained = true;
+  std::uint64_t steps = std::numeric_limits<std::uint64_t>::max();  ///< steps of this run
+};
+
+enum class StopReason { simulated_time, shots_emitted, drained, steps, callback };
+
+namespace detail {
+struct NoStepCallback {
+  template <class Sim>
+  void operator()(const Sim&) const noexcept {}
+};
+template <int Tag>
+struct Empty {};  // distinct tags, so several absent members share no address
+
+/// State of one contact episode; `Extra` carries what the event needs from its start.
+template <class T, class Law, class Extra>
+struct ContactEpisode {
+  using Vector3 = Eigen::Matrix<T, 3, 1>;
+  ContactCoefficients<T> coefficients{};
+  [[no_unique_address]] typename Law::template History<T> history{};
+  T peak_normal_force = T(0);
+  T work = T(0);  ///< kinetic-energy change this contact caused so far (J)
+  std::uint64_t last_step = 0;  ///< step of the last evaluation that found overlap
+  std::uint32_t steps_in_contact = 0;
+  std::uint32_t index_i = 0, index_j = 0;  ///< particle indices at the last evaluation
+  Vector3 force_i = Vector3::Zero();       ///< on i (j receives minus it), last evaluation
+  Vector3 torque_i = Vector3::Zero(), torque_j = Vector3::Zero();
+  Extra extra{};
+};
+
+struct PairIdKey {
+  std::uint64_t lo = 0, hi = 0;
+  friend bool operator==(const PairIdKey&, const PairIdKey&) = default;
+  friend bool operator<(const PairIdKey& a, const PairIdKey& b) {
+    return a.lo != b.lo ? a.lo < b.lo : a.hi < b.hi;
+  }
+};
+struct PairIdKeyHash {
+  static std::uint64_t mix(std::uint64_t z) noexcept {  // splitmix64 finaliser
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+    return z ^ (z >> 31);
+  }
+  std::size_t operator()(const PairIdKey& k) const noexcept {
+    return static_cast<std::size_t>(mix(k.lo ^ mix(k.hi + 0x9e3779b97f4a7c15ULL)));
+  }
+};
+}  // namespace detail
+
+/// The scene's pair-source interface (spatial/pairs.hpp states the full PairSource concept).
+template <class P, class T>
+concept ScenePairSource = requires(P& source, const P& const_source, const ParticleStore<T>& store,
+                                   std::size_t k) {
+  { P::needs_pairs } -> std::convertible_to<bool>;
+  source.update(store);
+  { const_source.pairs().size() } -> std::convertible_to<std::size_t>;
+  { const_source.pairs().first(k) } -> std::convertible_to<std::uint32_t>;
+  { const_source.pairs().second(k) } -> std::convertible_to<std::uint32_t>;
+};
+
+template <class T, class Law, class Restitution, class Pairs, class EmitterT, class... Observers>
+  requires RestitutionModel<Restitution, T> && ScenePairSource<Pairs, T> && Emitter<EmitterT> &&
+           std::is_same_v<typename EmitterT::scalar_type, T>
+class Simulation {
+public:
+  using scalar_type = T;
+  using Vector3 = Eigen::Matrix<T, 3, 1>;
+  using id_type = typename ParticleStore<T>::id_type;
+  static constexpr bool has_shot_shot = Pairs::needs_pairs;
+  static constexpr bool counts_spots = Restitution::needs_spot_count;
+
+  struct TargetStart {
+    TargetImpact<T> impact;
+  };
+  struct PairStart {
+    T time = T(0);
+    T normal_speed = T(0);
+  };
+  using TargetEpisode = detail::ContactEpisode<T, Law, TargetStart>;
+  using PairEpisode = detail::ContactEpisode<T, Law, PairStart>;
+  using target_contact_storage = std::unordered_map<id_type, TargetEpisode>;
+  /// Empty when the pair source finds no pairs.
+  using pair_contact_storage =
+      std::conditional_t<has_shot_shot,
+                         std::unordered_map<detail::PairIdKey, PairEpisode, detail::PairIdKeyHash>,
+                         detail::Empty<0>>;
+  /// Empty when the restitution model does not read the spot count.
+  using spot_storage = std::conditional_t<counts_spots, SpotCounter<T>, detail::Empty<1>>;
+  using observer_storage = std::tuple<Observers...>;
+
+  /// Throws peendem::invalid_argument naming the setting that is out of range.
+  Simulation(const SceneSettings<T>& settings, Law law, Restitution restitution, Pairs pairs,
+             EmitterT emitter, Observers... observers)
+      : settings_(settings),
+        law_(std::move(law)),
+        restitution_(std::move(restitution)),
+        pairs_(std::move(pairs)),
+        emitter_(std::move(emitter)),
+        observers_(std::move(observers)...) {
+    require_positive("time_step", settings.time_step);
+    require_finite("target_height", settings.target_height);
+    if (!(settings.target_half_width > T(0)))
+      detail::throw_out_of_range("target_half_width",
+                                 detail::format_value(settings.target_half_width), "(0, inf]");
+    require_non_negative("shot_target_friction", settings.shot_target_friction);
+    require_non_negative("shot_shot_friction", settings.shot_shot_friction);
+    require_restitution("shot_shot_restitution", settings.shot_shot_restitution);
+    for (int c = 0; c < 3; ++c) {
+      require_finite("gravity", settings.gravity[c]);
+      if (!(settings.domain_lower[c] < settings.domain_upper[c]))
+        throw invalid_argument("domain", "domain_lower[" + std::to_string(c) + "] = " +
+                                             detail::format_value(settings.domain_lower[c]) +
+                                             " must be below domain_upper = " +
+                                             detail::format_value(settings.domain_upper[c]));
+    }
+    if constexpr (counts_spots) spots_ = SpotCounter<T>(settings.influence_radius);
+    has_gravity_ = settings.gravity.squaredNorm() > T(0);
+  }
+
+  /// Advances the scene by one time step dt.
+  void step() {
+    const T dt = settings_.time_step;
+    kick(dt / 2);
+    drift(dt);
+    ++steps_;
+    time_ = start_time_ + T(steps_) * dt;  // no drift of the clock over long runs
+    emit();
+    remove_outside();
+    pairs_.update(store_);
+    evaluate_forces();
+    end_episodes();
+    kick(dt / 2);
+    particle_steps_ += store_.size();
+  }
+
+  /// Steps until a stop condition holds; `callback(const Simulation&)` runs after each step
+  /// and may return false to stop.
+  template <class Callback = detail::NoStepCallback>
+  StopReason run(const StopConditions<T>& stop, Callback&& callback = {}) {
+    for (std::uint64_t k = 0;; ++k) {
+      if (time_ >= stop.simulated_time) return StopReason::simulated_time;
+      if (shots_emitted_ >= stop.shots_emitted) return StopReason::shots_emitted;
+      if (stop.drained && shots_emitted_ >= settings_.shot_limit && store_.empty())
+        return StopReason::drained;
+      if (k >= stop.steps) return StopReason::steps;
+      step();
+      if constexpr (std::is_same_v<std::invoke_result_t<Callback&, const Simulation&>, bool>) {
+        if (!callback(std::as_const(*this))) return StopReason::callback;
+      } else {
+        callback(std::as_const(*this));
+      }
+    }
+  }
+
+  [[nodiscard]] T time() const noexcept { return time_; }
+  [[nodiscard]] std::uint64_t steps() const noexcept { return steps_; }
+  /// Sum over steps of the particles present at the step's end.
+  [[nodiscard]] std::uint64_t particle_steps() const noexcept { return particle_steps_; }
+  /// Shots that entered the scene (at most the shot limit).
+  [[nodiscard]] std::size_t shots_emitted() const noexcept { return shots_emitted_; }
+  [[nodiscard]] std::size_t shots_removed() const noexcept { return shots_removed_; }
+  [[nodiscard]] const SceneSettings<T>& settings() const noexcept { return settings_; }
+  [[nodiscard]] const ParticleStore<T>& particles() const noexcept { return store_; }
+  /// Mutable access for users who drive the scene; changing positions is their responsibility.
+  [[nodiscard]] ParticleStore<T>& particles() noexcept { return store_; }
+  [[nodiscard]] EmitterT& emitter() noexcept { return emitter_; }
+  [[nodiscard]] const EmitterT& emitter() const noexcept { return emitter_; }
+  [[nodiscard]] const Pairs& pair_source() const noexcept { return pairs_; }
+  [[nodiscard]] const Law& law() const noexcept { return law_; }
+  [[nodiscard]] observer_storage& observers() noexcept { return observers_; }
+  [[nodiscard]] const observer_storage& observers() const noexcept { return observers_; }
+  template <class O>
+  [[nodiscard]] O& observer() noexcept {
+    return std::get<O>(observers_);
+  }
+  template <class O>
+  [[nodiscard]] const O& observer() const noexcept {
+    return std::get<O>(observers_);
+  }
+  [[nodiscard]] const EnergyLedger<T>& energy() const noexcept { return energy_; }
+  /// Contact episodes open now.
+  [[nodiscard]] std::size_t open_target_contacts() const noexcept { return target_.size(); }
+  [[nodiscard]] std::size_t open_shot_contacts() const noexcept {
+    if constexpr (has_shot_shot) return shot_.size();
+    else return 0;
+  }
+  [[nodiscard]] const spot_storage& spot_counter() const noexcept { return spots_; }
+
+  /// Translational plus rotational kinetic energy of all shots (J).
+  [[nodiscard]] T kinetic_energy() const noexcept {
+    T sum = T(0);
+    for (std::size_t i = 0; i < store_.size(); ++i) sum += kinetic_energy_of(i);
+    return sum;
+  }
+
+private:
+  T kinetic_energy_of(std::size_t i) const noexcept {
+    return T(0.5) * store_.mass(i) * store_.velocity[i].squaredNorm() +
+           T(0.5) * store_.angular_velocity[i].squaredNorm() / store_.inverse_inertia(i);
+  }
+
+  /// Books each contact's and gravity's share of this kick's kinetic-energy change, then kicks.
+  void kick(T h) {
+    const std::size_t n = store_.size();
+    const auto v_bar = [&](std::uint32_t i) {
+      return Vector3(store_.velocity[i] + (h / (T(2) * store_.mass(i))) * store_.force[i]);
+    };
+    const auto w_bar = [&](std::uint32_t i) {
+      return Vector3(store_.angular_velocity[i] +
+                     (h * store_.inverse_inertia(i) / T(2)) * store_.torque[i]);
+    };
+    for (auto& [id, e] : target_) {
+      const T w = h * (e.force_i.dot(v_bar(e.index_i)) + e.torque_i.dot(w_bar(e.index_i)));
+      e.work += w;
+      energy_.shot_target_work += w;
+    }
+    if constexpr (has_shot_shot)
+      for (auto& [key, e] : shot_) {
+        const T w = h * (e.force_i.dot(v_bar(e.index_i) - v_bar(e.index_j)) +
+                         e.torque_i.dot(w_bar(e.index_i)) + e.torque_j.dot(w_bar(e.index_j)));
+        e.work += w;
+        energy_.shot_shot_work += w;
+      }
+    if (has_gravity_) {
+      T w = T(0);
+      for (std::size_t i = 0; i < n; ++i)
+        w += store_.mass(i) * settings_.gravity.dot(v_bar(std::uint32_t(i)));
+      energy_.gravity_work += h * w;
+    }
+    for (int c = 0; c < 3; ++c) {
+      T* v = store_.velocity.component(c);
+      T* w = store_.angular_velocity.component(c);
+      const T* f = store_.force.component(c);
+      const T* tau = store_.torque.component(c);
+      const T* m = store_.mass();
+      const T* inv_i = store_.inverse_inertia();
+      for (std::size_t i = 0; i < n; ++i) {
+        v[i] += h / m[i] * f[i];
+        w[i] += h * inv_i[i] * tau[i];
+      }
+    }
+  }
+
+  void drift(T dt) {
+    const std::size_t n = store_.size();
+    for (int c = 0; c < 3; ++c) {
+      T* x = store_.position.component(c);
+      const T* v = store_.velocity.component(c);
+      for (std::size_t i = 0; i < n; ++i) x[i] += dt * v[i];
+    }
+  }
+
+  void emit() {
+    emitter_.emit_until(time_, [&](const ParticleInit<T>& p, T) {
+      if (shots_emitted_ >= settings_.shot_limit) return;
+      ++shots_emitted_;
+      const std::size_t i = store_.size();
+      store_.add(p);
+      energy_.emitted += kinetic_energy_of(i);
+    });
+  }
+
+  void remove_outside() {
+    for (std::size_t i = store_.size(); i-- > 0;) {
+      const auto x = store_.position[i];
+      bool inside = true;
+      for (int c = 0; c < 3; ++c)
+        inside = inside && x[c] >= settings_.domain_lower[c] && x[c] <= settings_.domain_upper[c];
+      if (inside) continue;
+      energy_.removed += kinetic_energy_of(i);
+      ++shots_removed_;
+      store_.remove_at(i);  // an open contact of this shot ends at this step's evaluation
+    }
+  }
+
+  static ContactKinematics<T> kinematics(T overlap, const Vector3& n, const Vector3& v) {
+    return {overlap, {n.x(), n.y(), n.z()}, {v.x(), v.y(), v.z()}};
+  }
+
+  void evaluate_forces() {
+    store_.clear_forces();
+    const std::size_t n = store_.size();
+    const T dt = settings_.time_step;
+    if (has_gravity_)
+      for (std::size_t i = 0; i < n; ++i) store_.force.set(i, store_.mass(i) * settings_.gravity);
+
+    // Shot-target: the face z = target_height, normal +z.
+    const Vector3 normal = Vector3::UnitZ();
+    const T* z = store_.position.z();
+    const T* x = store_.position.x();
+    const T* y = store_.position.y();
+    const T half = settings_.target_half_width;
+    for (std::size_t i = 0; i < n; ++i) {
+      const T radius = store_.radius(i);
+      const T overlap = radius - (z[i] - settings_.target_height);
+      if (!(overlap > T(0)) || std::abs(x[i]) > half || std::abs(y[i]) > half) continue;
+      const T arm = radius - overlap / 2;
+      const Vector3 w = store_.angular_velocity[i];
+      const Vector3 v_centre = store_.velocity[i];
+      const Vector3 v_rel = v_centre - (arm * w).cross(normal);
+      auto [it, started] = target_.try_emplace(store_.id(i));
+      TargetEpisode& e = it->second;
+      if (started) start_target_episode(e, i, v_centre);
+      const auto f = law_.evaluate(e.coefficients, kinematics(overlap, normal, v_rel), e.history, dt);
+      const Vector3 force(f.total.x, f.total.y, f.total.z);
+      const Vector3 ft(f.tangential.x, f.tangential.y, f.tangential.z);
+      const Vector3 torque = -arm * normal.cross(ft);
+      store_.force[i] += force;
+      store_.torque[i] += torque;
+      e.peak_normal_force = std::max(e.peak_normal_force, T(f.normal_force));
+      e.last_step = steps_;
+      ++e.steps_in_contact;
+      e.index_i = std::uint32_t(i);
+      e.force_i = force;
+      e.torque_i = torque;
+    }
+
+    if constexpr (has_shot_shot) {
+      const auto view = pairs_.pairs();
+      for (std::size_t k = 0; k < view.size(); ++k) {
+        const std::uint32_t i = view.first(k), j = view.second(k);
+        const Vector3 d = store_.position[i] - store_.position[j];
+        const T reach = store_.radius(i) + store_.radius(j);
+        const T dist2 = d.squaredNorm();
+        if (!(dist2 < reach * reach)) continue;
+        const T dist = std::sqrt(dist2);
+        const Vector3 nij = dist > T(0) ? Vector3(d / dist) : Vector3(Vector3::UnitZ());
+        const T overlap = reach - dist;
+        const T arm_i = store_.radius(i) - overlap / 2, arm_j = store_.radius(j) - overlap / 2;
+        const Vector3 wi = store_.angular_velocity[i], wj = store_.angular_velocity[j];
+        const Vector3 v_rel = Vector3(store_.velocity[i] - store_.velocity[j]) -
+                              (arm_i * wi).cross(nij) - (arm_j * wj).cross(nij);
+        const id_type id_i = store_.id(i), id_j = store_.id(j);
+        const detail::PairIdKey key{std::min(id_i, id_j), std::max(id_i, id_j)};
+        auto [it, started] = shot_.try_emplace(key);
+        PairEpisode& e = it->second;
+        if (started) start_pair_episode(e, i, j, -v_rel.dot(nij));
+        const auto f = law_.evaluate(e.coefficients, kinematics(overlap, nij, v_rel), e.history, dt);
+        const Vector3 force(f.total.x, f.total.y, f.total.z);
+        const Vector3 ft(f.tangential.x, f.tangential.y, f.tangential.z);
+        const Vector3 nxft = nij.cross(ft);
+        store_.force[i] += force;
+        store_.force[j] -= force;
+        store_.torque[i] += -arm_i * nxft;
+        store_.torque[j] += -arm_j * nxft;
+        e.peak_normal_force = std::max(e.peak_normal_force, T(f.normal_force));
+        e.last_step = steps_;
+        ++e.steps_in_contact;
+        e.index_i = i;
+        e.index_j = j;
+        e.force_i = force;
+        e.torque_i = -arm_i * nxft;
+        e.torque_j = -arm_j * nxft;
+      }
+    }
+  }
+
+  void start_target_episode(TargetEpisode& e, std::size_t i, const Vector3& v) {
+    TargetImpact<T>& r = e.extra.impact;
+    r.shot_id = store_.id(i);
+    r.time = time_;
+    const Vector3 centre = store_.position[i];
+    r.point = Vector3(centre.x(), centre.y(), settings_.target_height);
+    r.velocity = v;
+    r.impact_speed = v.norm();
+    r.normal_speed = -v.z();
+    r.tangential_speed = std::hypot(v.x(), v.y());
+    // atan2 keeps the angle exact at 90 degrees; a shot pressed on without approach gets <= 0.
+    r.impact_angle = T(std::atan2(double(r.normal_speed), double(r.tangential_speed)) * 180.0 /
+                       std::numbers::pi);
+    ImpactInfo<T> info;
+    info.impact_speed = r.impact_speed;
+    info.impact_angle = r.impact_angle;
+    if constexpr (counts_spots)
+      info.spot_count = std::uint32_t(spots_.count_and_record(
+          typename SpotCounter<T>::Vector2(r.point.x(), r.point.y())));
+    r.spot_count = info.spot_count;
+    r.normal_restitution = restitution_.normal(info);
+    r.tangential_restitution = restitution_.tangential(info);
+    const PairProperties<T> p =
+        sphere_wall(settings_.shot_material, store_.radius(i), store_.mass(i), settings_.target_material);
+    e.coefficients = law_.coefficients(p, double(r.normal_restitution),
+                                       double(r.tangential_restitution),
+                                       double(settings_.shot_target_friction), 0);
+  }
+
+  void start_pair_episode(PairEpisode& e, std::uint32_t i, std::uint32_t j, T approach) {
+    e.extra.time = time_;
+    e.extra.normal_speed = approach;
+    const auto& m = settings_.shot_material;
+    const PairProperties<T> p =
+        sphere_sphere(m, store_.radius(i), store_.mass(i), m, store_.radius(j), store_.mass(j));
+    const double e_ss = double(settings_.shot_shot_restitution);
+    e.coefficients = law_.coefficients(p, e_ss, e_ss, double(settings_.shot_shot_friction), 0);
+  }
+
+  /// Ends the episodes the last evaluation did not touch, in id order (deterministic).
+  void end_episodes() {
+    const T dt = settings_.time_step;
+    ended_target_.clear();
+    for (const auto& [id, e] : target_)
+      if (e.last_step != steps_) ended_target_.push_back(id);
+    std::sort(ended_target_.begin(), ended_target_.end());
+    for (const id_type id : ended_target_) {
+      const auto it = target_.find(id);
+      TargetImpact<T> r = it->second.extra.impact;
+      r.peak_normal_force = it->second.peak_normal_force;
+      r.duration = T(it->second.steps_in_contact) * dt;
+      r.energy_loss = -it->second.work;
+      const std::size_t i = store_.index_of(id);
+      r.rebound_velocity = i < store_.size()
+                               ? Vector3(store_.velocity[i])
+                               : Vector3::Constant(std::numeric_limits<T>::quiet_NaN());
+      target_.erase(it);
+      std::apply([&](auto&... o) { (notify_target(o, r), ...); }, observers_);
+    }
+    if constexpr (has_shot_shot) {
+      ended_pairs_.clear();
+      for (const auto& [key, e] : shot_)
+        if (e.last_step != steps_) ended_pairs_.push_back(key);
+      std::sort(ended_pairs_.begin(), ended_pairs_.end());
+      for (const auto& key : ended_pairs_) {
+        const auto it = shot_.find(key);
+        ShotCollision<T> c;
+        c.id_a = key.lo;
+        c.id_b = key.hi;
+        c.time = it->second.extra.time;
+        c.normal_speed = it->second.extra.normal_speed;
+        c.peak_normal_force = it->second.peak_normal_force;
+        c.duration = T(it->second.steps_in_contact) * dt;
+        c.energy_loss = -it->second.work;
+        shot_.erase(it);
+        std::apply([&](auto&... o) { (notify_pair(o, c), ...); }, observers_);
+      }
+    }
+  }
+
+  template <class O>
+  static void notify_target(O& o, const TargetImpact<T>& r) {
+    if constexpr (requires { o.on_target_impact(r); }) o.on_target_impact(r);
+  }
+  template <class O>
+  static void notify_pair(O& o, const ShotCollision<T>& c) {
+    if constexpr (requires { o.on_shot_collision(c); }) o.on_shot_collision(c);
+  }
+
+  SceneSettings<T> settings_;
+  [[no_unique_address]] Law law_;
+  [[no_unique_address]] Restitution restitution_;
+  [[no_unique_address]] Pairs pairs_;
+  EmitterT emitter_;
+  [[no_unique_address]] observer_storage observers_;
+  [[no_unique_address]] spot_storage spots_{};
+  ParticleStore<T> store_;
+  target_contact_storage target_;
+  [[no_unique_address]] pair_contact_storage shot_{};
+  std::vector<id_type> ended_target_;
+  [[no_unique_address]] std::conditional_t<has_shot_shot, std::vector<detail::PairIdKey>,
+                                           detail::Empty<2>> ended_pairs_{};
+  EnergyLedger<T> energy_;
+  T start_time_ = T(0);
+  T time_ = T(0);
+  std::uint64_t steps_ = 0;
+  std::uint64_t particle_steps_ = 0;
+  std::size_t shots_emitted_ = 0;
+  std::size_t shots_removed_ = 0;
+  bool has_gravity_ = false;
+};
+
+}  // namespace peendem

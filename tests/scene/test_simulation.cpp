@@ -1,0 +1,339 @@
+// Tests of scene/simulation.hpp: single impacts against closed forms, exact impact velocities
+// of a free stream, the kinetic-energy ledger, reproducibility, and the static cost of left-out
+// policies.
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <numbers>
+#include <sstream>
+#include <string>
+#include <type_traits>
+#include <vector>
+
+#include "peendem/contact/contact_law.hpp"
+#include "peendem/core/time_step.hpp"
+#include "peendem/emit/circular_nozzle.hpp"
+#include "peendem/emit/shot_list.hpp"
+#include "peendem/observe/impact_log.hpp"
+#include "peendem/observe/statistics.hpp"
+#include "peendem/restitution/fixed.hpp"
+#include "peendem/restitution/impact_count_table.hpp"
+#include "peendem/scene/simulation.hpp"
+#include "peendem/spatial/cell_list.hpp"
+#include "peendem/spatial/no_pairs.hpp"
+
+using namespace peendem;
+using V3 = Eigen::Vector3d;
+
+namespace {
+
+#ifdef PEENDEM_SANITIZE
+constexpr std::size_t scale_shots = 8;
+#else
+constexpr std::size_t scale_shots = 100;
+#endif
+
+constexpr double shot_radius = 0.29e-3;
+const double shot_mass = sphere_mass(shot_radius, 7800.0);
+
+/// Brute-force pair source: every pair, the reference for the cell list.
+struct AllPairs {
+  static constexpr bool needs_pairs = true;
+  std::vector<std::uint32_t> first, second;
+  bool update(const ParticleStore<double>& store) {
+    first.clear();
+    second.clear();
+    for (std::uint32_t i = 0; i < store.size(); ++i)
+      for (std::uint32_t j = i + 1; j < store.size(); ++j) first.push_back(i), second.push_back(j);
+    return true;
+  }
+  [[nodiscard]] PairView pairs() const { return {first.data(), second.data(), first.size()}; }
+};
+
+/// Passes an emitter through and keeps what it emitted.
+template <class E>
+struct RecordingEmitter {
+  using scalar_type = typename E::scalar_type;
+  E inner;
+  std::vector<ParticleInit<double>> emitted;
+  template <class Sink>
+  void emit_until(double t, Sink&& sink) {
+    inner.emit_until(t, [&](const ParticleInit<double>& p, double te) {
+      emitted.push_back(p);
+      sink(p, te);
+    });
+  }
+  [[nodiscard]] std::size_t shots_emitted() const { return inner.shots_emitted(); }
+};
+
+ScheduledShot<double> shot_at(const V3& position, const V3& velocity, double time = 0) {
+  ScheduledShot<double> s;
+  s.emission_time = time;
+  s.particle.position = position;
+  s.particle.velocity = velocity;
+  s.particle.radius = shot_radius;
+  s.particle.mass = shot_mass;
+  return s;
+}
+
+PairProperties<double> steel_on_steel_wall() {
+  return sphere_wall(Material<double>::steel(), shot_radius, shot_mass, Material<double>::steel());
+}
+
+SceneSettings<double> single_shot_settings(double dt) {
+  SceneSettings<double> s;
+  s.time_step = dt;
+  s.domain_lower = V3(-1e-2, -1e-2, -1e-3);
+  s.domain_upper = V3(1e-2, 1e-2, shot_radius + 2e-5);
+  s.shot_limit = 1;
+  return s;
+}
+
+/// The paper's nozzle at 20 % of the Rayleigh step, with a domain box around jet and face.
+SceneSettings<double> nozzle_settings(std::size_t shots) {
+  SceneSettings<double> s;
+  s.time_step = 0.2 * rayleigh_time_step(shot_radius, Material<double>::steel());
+  s.target_half_width = 15e-3;
+  s.domain_lower = V3(-30e-3, -30e-3, -1e-3);
+  s.domain_upper = V3(30e-3, 30e-3, 21e-3);
+  s.shot_limit = shots;
+  return s;
+}
+
+}  // namespace
+
+TEST_CASE("one normal impact on the face: the prescribed CoR and the emitted speed in the log") {
+  const double v = 100, e = 0.4;
+  const auto pair = steel_on_steel_wall();
+  const double t_c = hertz_contact_duration(pair, v);
+  const double dt = t_c / 1000;  // fine: the continuous-time damping map applies
+  ShotList<double> list({shot_at(V3(0, 0, shot_radius + 2e-6), V3(0, 0, -v))});
+  Simulation sim(single_shot_settings(dt), HertzExact{}, FixedRestitution<double>(e), NoPairs{},
+                 std::move(list), ImpactLog<double>{}, CollisionCounter{});
+  const auto reason = sim.run({});
+  CHECK(reason == StopReason::drained);
+  const auto& log = sim.observer<ImpactLog<double>>();
+  REQUIRE(log.size() == 1);
+  const auto& r = log.records()[0];
+  CHECK(sim.observer<CollisionCounter>().shot_target == 1);
+  CHECK(sim.observer<CollisionCounter>().shot_shot == 0);
+  // Nothing acts before the touch: the logged impact velocity is the emitted one, exactly.
+  CHECK(r.velocity == V3(0, 0, -v));
+  CHECK(r.impact_speed == v);
+  CHECK(r.normal_speed == v);
+  CHECK(r.tangential_speed == 0);
+  CHECK(r.impact_angle == 90);
+  CHECK(r.normal_restitution == e);
+  CHECK(r.spot_count == 0);
+  CHECK(r.point == V3(0, 0, 0));
+  // Delivered CoR: rebound over incoming normal speed (the map is exact as dt -> 0).
+  CHECK(r.rebound_velocity.z() / v == doctest::Approx(e).epsilon(3e-3));
+  // Booked loss = kinetic energy in minus out, computed from the velocities.
+  const double loss = 0.5 * shot_mass * (v * v - r.rebound_velocity.squaredNorm());
+  CHECK(r.energy_loss == doctest::Approx(loss).epsilon(1e-9));
+  CHECK(r.energy_loss == doctest::Approx(0.5 * shot_mass * v * v * (1 - e * e)).epsilon(6e-3));
+  // Damping lengthens the contact beyond the elastic t_c (with tension allowed, by ~13 % at 0.4).
+  CHECK(r.duration > t_c);
+  CHECK(r.duration < 1.25 * t_c);
+}
+
+TEST_CASE("an elastic impact on the face matches Hertz: peak force and duration") {
+  const double v = 75;
+  const auto pair = steel_on_steel_wall();
+  const auto hertz = hertz_impact(pair, v);
+  const double dt = hertz.contact_duration / 2000;
+  ShotList<double> list({shot_at(V3(1e-3, -2e-3, shot_radius + 1e-6), V3(0, 0, -v))});
+  Simulation sim(single_shot_settings(dt), HertzElastic{}, FixedRestitution<double>(1.0), NoPairs{},
+                 std::move(list), ImpactLog<double>{});
+  sim.run({});
+  const auto& log = sim.observer<ImpactLog<double>>();
+  REQUIRE(log.size() == 1);
+  const auto& r = log.records()[0];
+  CHECK(r.point == V3(1e-3, -2e-3, 0));
+  CHECK(r.peak_normal_force == doctest::Approx(hertz.peak_force).epsilon(1e-4));
+  CHECK(std::abs(r.duration - hertz.contact_duration) <= 2 * dt);
+  CHECK(r.rebound_velocity.z() == doctest::Approx(v).epsilon(1e-6));
+}
+
+TEST_CASE("two shots head-on: one collision, the shot-shot CoR, momentum conserved") {
+  const double v = 10, e = 0.5;
+  const auto& steel = Material<double>::steel();
+  const auto pair = sphere_sphere(steel, shot_radius, shot_mass, steel, shot_radius, shot_mass);
+  const double dt = hertz_contact_duration(pair, 2 * v) / 1000;
+  const double z = 5e-3;  // far above the face
+  ShotList<double> list({shot_at(V3(-shot_radius - 1e-6, 0, z), V3(v, 0, 0)),
+                         shot_at(V3(shot_radius + 1e-6, 0, z), V3(-v, 0, 0))});
+  auto settings = single_shot_settings(dt);
+  settings.domain_upper.z() = 1e-2;
+  settings.domain_lower.x() = -shot_radius - 2e-5;
+  settings.domain_upper.x() = shot_radius + 2e-5;
+  settings.shot_limit = 2;
+  settings.shot_shot_restitution = e;
+  struct Collisions {
+    std::vector<ShotCollision<double>> list;
+    void on_shot_collision(const ShotCollision<double>& c) { list.push_back(c); }
+  };
+  Simulation sim(settings, HertzExact{}, FixedRestitution<double>(0.4), AllPairs{}, std::move(list),
+                 Collisions{}, CollisionCounter{});
+  V3 momentum_after = V3::Constant(1);
+  double speed_after = 0;
+  sim.run({}, [&](const auto& s) {
+    if (s.template observer<CollisionCounter>().shot_shot == 1 && s.particles().size() == 2 &&
+        speed_after == 0) {
+      const auto& p = s.particles();
+      momentum_after = shot_mass * V3(p.velocity[0] + p.velocity[1]);
+      speed_after = (p.velocity[1] - p.velocity[0]).norm();
+    }
+  });
+  const auto& c = sim.observer<Collisions>().list;
+  REQUIRE(c.size() == 1);
+  CHECK(sim.observer<CollisionCounter>().shot_target == 0);
+  CHECK(c[0].normal_speed == 2 * v);
+  CHECK(speed_after / (2 * v) == doctest::Approx(e).epsilon(3e-3));
+  CHECK(momentum_after.norm() <= 1e-12 * shot_mass * v);
+  const double m_star = shot_mass / 2;
+  CHECK(c[0].energy_loss ==
+        doctest::Approx(0.5 * m_star * (4 * v * v - speed_after * speed_after)).epsilon(1e-9));
+}
+
+TEST_CASE("a stream without shot-shot contacts hits the face at exactly the emitted velocity") {
+  auto p = paper_nozzle_parameters<double>(100.0, 60.0);
+  p.seed = 3;
+  RecordingEmitter<CircularNozzle<double>> emitter{CircularNozzle<double>(p), {}};
+  Simulation sim(nozzle_settings(scale_shots), HertzExact{}, FixedRestitution<double>(0.4),
+                 NoPairs{}, std::move(emitter), ImpactLog<double>{});
+  CHECK(sim.run({}) == StopReason::drained);
+  const auto& emitted = sim.emitter().emitted;
+  const auto& log = sim.observer<ImpactLog<double>>().records();
+  REQUIRE(sim.shots_emitted() == scale_shots);
+  REQUIRE(log.size() == scale_shots);  // each shot hits the face once and leaves
+  for (const auto& r : log) {
+    REQUIRE(r.shot_id < emitted.size());
+    const V3 v0 = emitted[r.shot_id].velocity;
+    CHECK(r.velocity == v0);
+    CHECK(r.impact_speed == v0.norm());
+    CHECK(r.normal_speed == -v0.z());
+    CHECK(r.impact_angle == doctest::Approx(60).epsilon(1e-9));
+  }
+}
+
+TEST_CASE("kinetic energy in = out + dissipated, over a scene with all contact kinds") {
+  auto p = paper_nozzle_parameters<double>(100.0, 75.0);
+  p.seed = 11;
+  p.gravity = V3(0, 0, -9.81);
+  auto settings = nozzle_settings(scale_shots);
+  settings.gravity = p.gravity;
+  settings.shot_target_friction = 0.3;
+  settings.shot_shot_friction = 0.3;
+  Simulation sim(settings, HertzMindlinExact{}, ImpactCountTable<double>{},
+                 HashedCellList<double>(0.1 * shot_radius), CircularNozzle<double>(p),
+                 EnergyDissipation<double>{}, CollisionCounter{}, ImpactLog<double>{});
+  double worst = 0;
+  std::size_t checks = 0;
+  sim.run({}, [&](const auto& s) {
+    if (s.steps() % 97 != 0) return;
+    const auto& ledger = s.energy();
+    worst = std::max(worst, std::abs(s.kinetic_energy() - ledger.expected_kinetic_energy()) /
+                                ledger.emitted);
+    ++checks;
+  });
+  const auto& ledger = sim.energy();
+  const auto& lost = sim.observer<EnergyDissipation<double>>();
+  const auto& counts = sim.observer<CollisionCounter>();
+  CHECK(checks > 10);
+  CHECK(worst <= 1e-9);
+  CHECK(sim.particles().empty());
+  CHECK(std::abs(ledger.emitted - ledger.removed + ledger.gravity_work + ledger.shot_target_work +
+                 ledger.shot_shot_work) <= 1e-9 * ledger.emitted);
+  // All episodes closed: what the observers summed is what the ledger booked.
+  CHECK(lost.shot_target == doctest::Approx(-ledger.shot_target_work).epsilon(1e-12));
+  CHECK(lost.shot_shot == doctest::Approx(-ledger.shot_shot_work).epsilon(1e-12));
+  CHECK(counts.shot_target >= scale_shots);
+  CHECK(lost.shot_target > 0);
+  // Emitted energy is N 1/2 m v^2 (no speed spread; gravity adds < 1e-6 over the emission).
+  CHECK(ledger.emitted == doctest::Approx(scale_shots * 0.5 * shot_mass * 1e4).epsilon(1e-6));
+  // Spot counts: later impacts near earlier ones raise the table's CoR.
+  const auto& log = sim.observer<ImpactLog<double>>().records();
+  for (const auto& r : log)
+    CHECK(r.normal_restitution == ImpactCountTable<double>{}.normal({r.impact_speed, r.impact_angle, r.spot_count}));
+}
+
+TEST_CASE("the same seed gives a byte-identical impact log; another seed does not") {
+  const auto run = [](std::uint64_t seed) {
+    auto p = paper_nozzle_parameters<double>(100.0, 90.0);
+    p.seed = seed;
+    auto settings = nozzle_settings(scale_shots);
+    settings.shot_target_friction = 0.3;
+    Simulation sim(settings, HertzMindlinExact{}, ImpactCountTable<double>{},
+                   HashedCellList<double>(0.1 * shot_radius), CircularNozzle<double>(p),
+                   ImpactLog<double>{}, CollisionCounter{});
+    sim.run({});
+    std::ostringstream out;
+    sim.observer<ImpactLog<double>>().write_csv(out);
+    out << sim.observer<CollisionCounter>().shot_shot << '\n';
+    return out.str();
+  };
+  const std::string a = run(5), b = run(5), c = run(6);
+  CHECK(a.size() > ImpactLog<double>::csv_header().size() + 100);
+  CHECK(a == b);
+  CHECK(a != c);
+}
+
+TEST_CASE("run stops on simulated time and on shots emitted; step() drives it by hand") {
+  auto p = paper_nozzle_parameters<double>();
+  Simulation sim(nozzle_settings(1000), HertzExact{}, FixedRestitution<double>(0.4), NoPairs{},
+                 CircularNozzle<double>(p));
+  StopConditions<double> stop;
+  stop.shots_emitted = 5;
+  CHECK(sim.run(stop) == StopReason::shots_emitted);
+  CHECK(sim.shots_emitted() == 5);
+  const double dt = sim.settings().time_step;
+  const auto steps = sim.steps();
+  sim.step();
+  CHECK(sim.steps() == steps + 1);
+  CHECK(sim.time() == doctest::Approx(double(steps + 1) * dt).epsilon(1e-15));
+  StopConditions<double> until;
+  until.simulated_time = sim.time() + 10.5 * dt;
+  CHECK(sim.run(until) == StopReason::simulated_time);
+  CHECK(sim.steps() == steps + 12);
+  CHECK(sim.run({}, [](const auto&) { return false; }) == StopReason::callback);
+}
+
+TEST_CASE("invalid settings name the setting") {
+  auto s = single_shot_settings(1e-9);
+  s.time_step = -1;
+  const auto make = [](const SceneSettings<double>& settings) {
+    return Simulation(settings, HertzExact{}, FixedRestitution<double>(0.4), NoPairs{},
+                      ShotList<double>({}));
+  };
+  CHECK_THROWS_WITH_AS(make(s), doctest::Contains("time_step"), peendem::invalid_argument);
+  s = single_shot_settings(1e-9);
+  s.shot_shot_restitution = 1.5;
+  CHECK_THROWS_WITH_AS(make(s), doctest::Contains("shot_shot_restitution"),
+                       peendem::invalid_argument);
+  s = single_shot_settings(1e-9);
+  s.domain_lower.x() = 1;
+  CHECK_THROWS_WITH_AS(make(s), doctest::Contains("domain_lower"), peendem::invalid_argument);
+}
+
+// What a scene leaves out has no storage.
+namespace {
+using Lean = Simulation<double, HertzExact, FixedRestitution<double>, NoPairs, ShotList<double>>;
+using Logged = Simulation<double, HertzExact, FixedRestitution<double>, NoPairs, ShotList<double>,
+                          ImpactLog<double>>;
+using Full = Simulation<double, HertzMindlinExact, ImpactCountTable<double>, AllPairs,
+                        ShotList<double>, ImpactLog<double>>;
+static_assert(std::is_empty_v<Lean::pair_contact_storage>);
+static_assert(std::is_empty_v<Lean::spot_storage>);
+static_assert(std::is_empty_v<Lean::observer_storage>);
+static_assert(!std::is_empty_v<Full::pair_contact_storage>);
+static_assert(!std::is_empty_v<Full::spot_storage>);
+static_assert(sizeof(Logged) >= sizeof(Lean) + sizeof(ImpactLog<double>));
+static_assert(sizeof(Full) >= sizeof(Lean) + sizeof(Full::pair_contact_storage) +
+                                  sizeof(SpotCounter<double>) + sizeof(ImpactLog<double>));
+// The tangential spring exists only with a law that needs it.
+static_assert(sizeof(Lean::TargetEpisode) + sizeof(MindlinTangential::History<double>) <=
+              sizeof(Full::TargetEpisode));
+}  // namespace
+
+TEST_CASE("the static checks above compiled") { CHECK(true); }
