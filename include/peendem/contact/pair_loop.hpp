@@ -178,11 +178,20 @@ static_assert(ParticleAccess<StridedParticles<float>>);
 // ---------------------------------------------------------------------------------------------
 // Pairs, history, per-pair results
 
-/// Candidate pairs as two parallel index arrays (i-major order is fastest, any order is valid).
+/// Candidate pairs as two index sequences: pair k is (first[k * stride], second[k * stride]).
+/// stride 1: two parallel arrays (spatial's PairView); stride 2: an array of {i, j} records, as
+/// many host codes keep them. i-major order is fastest; any order is valid.
 struct PairList {
   const std::uint32_t* first = nullptr;
   const std::uint32_t* second = nullptr;
   std::size_t size = 0;
+  std::ptrdiff_t stride = 1;
+  [[nodiscard]] std::uint32_t first_at(std::size_t k) const noexcept {
+    return first[static_cast<std::ptrdiff_t>(k) * stride];
+  }
+  [[nodiscard]] std::uint32_t second_at(std::size_t k) const noexcept {
+    return second[static_cast<std::ptrdiff_t>(k) * stride];
+  }
 };
 /// From any pair source with first_data(), second_data() and size() (spatial's PairView).
 template <class P>
@@ -611,13 +620,23 @@ void pair_loop(const Law& law, const ContactCoefficients<T>& coefficients, const
   alignas(64) std::uint32_t sel_first[pair_chunk], sel_second[pair_chunk], sel_pair[pair_chunk + W];
   alignas(64) T overlap_buf[W];
 
+  alignas(64) std::uint32_t chunk_first[pair_chunk], chunk_second[pair_chunk];
+
   for (std::size_t k0 = 0; k0 < pairs.size; k0 += pair_chunk) {
     const std::size_t m = pairs.size - k0 < pair_chunk ? pairs.size - k0 : pair_chunk;
+    // The chunk's indices as two unit-stride arrays (copied only for strided pair records).
+    const std::uint32_t* cf = pairs.first + k0;
+    const std::uint32_t* cs = pairs.second + k0;
+    if (pairs.stride != 1) {
+      for (std::size_t l = 0; l < m; ++l)
+        chunk_first[l] = pairs.first_at(k0 + l), chunk_second[l] = pairs.second_at(k0 + l);
+      cf = chunk_first, cs = chunk_second;
+    }
     std::size_t listed = 0;
     for (std::size_t k = k0; k < k0 + m; k += W) {
       const std::size_t count = k0 + m - k < W ? k0 + m - k : W;
       const auto lanes =
-          lanes_of<S, geometry_fields, Gather>(particles, pairs.first + k, pairs.second + k, count);
+          lanes_of<S, geometry_fields, Gather>(particles, cf + (k - k0), cs + (k - k0), count);
       const S measure = pair_contact_measure(lanes);
       lane_io<S>::store(overlap_buf, measure);
       for (std::size_t l = 0; l < count; ++l) {
@@ -638,7 +657,7 @@ void pair_loop(const Law& law, const ContactCoefficients<T>& coefficients, const
       }
     }
     for (std::size_t l = 0; l < listed; ++l)
-      sel_first[l] = pairs.first[sel_pair[l]], sel_second[l] = pairs.second[sel_pair[l]];
+      sel_first[l] = cf[sel_pair[l] - k0], sel_second[l] = cs[sel_pair[l] - k0];
     for (std::size_t k = 0; k < listed; k += W) {
       const std::size_t count = listed - k < W ? listed - k : W;
       const auto lanes =
@@ -784,11 +803,11 @@ void accumulate_pair_forces(const PairList& pairs, const PairForces<T>& forces,
   for (std::size_t k = 0; k < pairs.size; ++k) {
     const Vec3<T> f{forces.force[0][k], forces.force[1][k], forces.force[2][k]};
     if (with_torques)
-      acc.add(pairs.first[k], pairs.second[k], f,
+      acc.add(pairs.first_at(k), pairs.second_at(k), f,
               {forces.torque_first[0][k], forces.torque_first[1][k], forces.torque_first[2][k]},
               {forces.torque_second[0][k], forces.torque_second[1][k], forces.torque_second[2][k]});
     else
-      acc.add(pairs.first[k], pairs.second[k], f);
+      acc.add(pairs.first_at(k), pairs.second_at(k), f);
   }
   acc.flush();
 }

@@ -1,0 +1,2 @@
+add_executable(embed_contact_kernel main.cpp)
+target_link_libraries(embed_contact_kernel PRIVATE peendem::peendem peendem_project_options)
