@@ -6,3 +6,30 @@ target_link_libraries(shot_peening PRIVATE peendem::peendem peendem_project_opti
                                            tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)
 # The paper's scene, 2000 shots (about half a minute at most).
 add_custom_target(demo COMMAND shot_peening --shots 2000 DEPENDS shot_peening VERBATIM)
+
+# Smoke tests of the command-line contract (only when peendem's tests are on).
+if(PEENDEM_BUILD_TESTS)
+  add_test(NAME examples.shot_peening_json COMMAND shot_peening --shots 20 --json)
+  set_tests_properties(examples.shot_peening_json PROPERTIES
+    PASS_REGULAR_EXPRESSION "\"shots_emitted\":20[,}]")
+  file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/unknown_key.toml "velocity = 80.0\nbogus = 1\n")
+  add_test(NAME examples.shot_peening_unknown_key
+           COMMAND shot_peening ${CMAKE_CURRENT_BINARY_DIR}/unknown_key.toml --shots 5)
+  set_tests_properties(examples.shot_peening_unknown_key PROPERTIES WILL_FAIL TRUE)
+  add_test(NAME examples.shot_peening_bad_value COMMAND shot_peening --angle 120 --shots 5)
+  set_tests_properties(examples.shot_peening_bad_value PROPERTIES WILL_FAIL TRUE)
+  # The same two runs again, checking that the message names the key.
+  add_test(NAME examples.shot_peening_unknown_key_message
+           COMMAND shot_peening ${CMAKE_CURRENT_BINARY_DIR}/unknown_key.toml --shots 5)
+  set_tests_properties(examples.shot_peening_unknown_key_message PROPERTIES
+    PASS_REGULAR_EXPRESSION "unknown key 'bogus'")
+  add_test(NAME examples.shot_peening_bad_value_message COMMAND shot_peening --angle 120 --shots 5)
+  set_tests_properties(examples.shot_peening_bad_value_message PROPERTIES
+    PASS_REGULAR_EXPRESSION "angle = 120 is outside the allowed range")
+endif()
+# Without shot-shot contacts a normal jet hits the face at exactly the emitted speed.
+if(PEENDEM_BUILD_TESTS)
+  add_test(NAME examples.shot_peening_no_shot_shot COMMAND shot_peening --shots 30 --no-shot-shot --json)
+  set_tests_properties(examples.shot_peening_no_shot_shot PROPERTIES
+    PASS_REGULAR_EXPRESSION "\"fraction_impacts_ge_90pct_vi\":1\\.0.*\"mean_impact_velocity_m_s\":100\\.0,.*\"shot_target_collisions\":30,")
+endif()

@@ -337,3 +337,25 @@ static_assert(sizeof(Lean::TargetEpisode) + sizeof(MindlinTangential::History<do
 }  // namespace
 
 TEST_CASE("the static checks above compiled") { CHECK(true); }
+
+TEST_CASE("a float scene runs the same physics") {
+  using V3f = Eigen::Vector3f;
+  const float v = 100, e = 0.4f, radius = float(shot_radius), mass = float(shot_mass);
+  const double t_c = hertz_contact_duration(steel_on_steel_wall(), double(v));
+  ScheduledShot<float> s;
+  s.particle.position = V3f(0, 0, radius + 2e-6f);
+  s.particle.velocity = V3f(0, 0, -v);
+  s.particle.radius = radius;
+  s.particle.mass = mass;
+  SceneSettings<float> settings;
+  settings.time_step = float(t_c / 500);
+  settings.domain_upper = V3f(1, 1, radius + 2e-5f);
+  settings.shot_limit = 1;
+  Simulation sim(settings, HertzExact{}, FixedRestitution<float>(e), NoPairs{},
+                 ShotList<float>({s}), ImpactLog<float>{});
+  sim.run({});
+  const auto& log = sim.observer<ImpactLog<float>>().records();
+  REQUIRE(log.size() == 1);
+  CHECK(log[0].impact_speed == v);
+  CHECK(log[0].rebound_velocity.z() / v == doctest::Approx(e).epsilon(1e-2));
+}
