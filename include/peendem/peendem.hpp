@@ -14,6 +14,10 @@
 #include "peendem/emit/emitter.hpp"
 #include "peendem/emit/shot_list.hpp"
 
+#include "peendem/geometry/mesh.hpp"
+#include "peendem/geometry/wall_contact.hpp"
+#include "peendem/geometry/walls.hpp"
+
 #include "peendem/spatial/cell_list.hpp"
 #include "peendem/spatial/no_pairs.hpp"
 #include "peendem/spatial/pairs.hpp"
