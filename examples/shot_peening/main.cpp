@@ -10,8 +10,9 @@
 // Precedence: embedded default scene < scene file < flags. TOML keys are the flags' names in
 // snake_case. Settings the paper leaves open, as chosen here (printed in every summary):
 // friction 0.3 (shot-target and shot-shot), no gravity, no drag, Hertz-Mindlin contacts with
-// exact-restitution damping (continuous-time map), target = the 30 mm cube's top face at z = 0
-// (flat, edges not modelled), shots removed when they leave a box around face and nozzle.
+// exact-restitution damping (continuous-time map), target = the 30 mm cube with its top face
+// at z = 0 (faces, edges, corners), shots removed when they leave a box around face and nozzle
+// or sink below the top face by more than a shot diameter.
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
@@ -275,7 +276,7 @@ int run(int argc, char** argv) {
 
   SceneSettings<double> settings;
   settings.time_step = c.dt_fraction * rayleigh;
-  settings.target_half_width = 15e-3;  // the paper's 30 mm cube
+  settings.target = Box<double>(V3(-15e-3, -15e-3, -30e-3), V3(15e-3, 15e-3, 0));  // 30 mm cube
   settings.shot_target_friction = c.friction;
   settings.shot_shot_friction = c.friction;
   settings.shot_shot_restitution = c.shot_shot_cor;
@@ -338,7 +339,7 @@ int run(int argc, char** argv) {
                    {"no_shot_shot", c.no_shot_shot},
                    {"gravity", false},
                    {"contact_law", "Hertz-Mindlin, exact-restitution damping"},
-                   {"target", "top face of the 30 mm cube at z = 0 (flat, no edges)"},
+                   {"target", "30 mm cube, top face at z = 0 (geometry/walls.hpp Box: faces, edges, corners)"},
                    {"domain_lower_m", {settings.domain_lower.x(), settings.domain_lower.y(),
                                        settings.domain_lower.z()}},
                    {"domain_upper_m", {settings.domain_upper.x(), settings.domain_upper.y(),

@@ -93,7 +93,7 @@ SceneSettings<double> single_shot_settings(double dt) {
 SceneSettings<double> nozzle_settings(std::size_t shots) {
   SceneSettings<double> s;
   s.time_step = 0.2 * rayleigh_time_step(shot_radius, Material<double>::steel());
-  s.target_half_width = 15e-3;
+  s.target = Rectangle<double>(V3::Zero(), V3::UnitZ(), V3::UnitX(), 15e-3, 15e-3);
   s.domain_lower = V3(-30e-3, -30e-3, -1e-3);
   s.domain_upper = V3(30e-3, 30e-3, 21e-3);
   s.shot_limit = shots;
@@ -153,6 +153,28 @@ TEST_CASE("an elastic impact on the face matches Hertz: peak force and duration"
   CHECK(r.peak_normal_force == doctest::Approx(hertz.peak_force).epsilon(1e-4));
   CHECK(std::abs(r.duration - hertz.contact_duration) <= 2 * dt);
   CHECK(r.rebound_velocity.z() == doctest::Approx(v).epsilon(1e-6));
+}
+
+TEST_CASE("a Box target: a shot on a side face rebounds along that face's normal") {
+  const double v = 50, e = 0.6;
+  const double dt = hertz_contact_duration(steel_on_steel_wall(), v) / 1000;
+  // The paper's cube, top face at z = 0; the shot flies in -x onto the +x side face.
+  auto settings = single_shot_settings(dt);
+  settings.target = Box<double>(V3(-15e-3, -15e-3, -30e-3), V3(15e-3, 15e-3, 0));
+  settings.domain_lower = V3(-1, -1, -1);
+  settings.domain_upper = V3(15e-3 + shot_radius + 2e-5, 1, 1);
+  const V3 start(15e-3 + shot_radius + 1e-6, 2e-3, -10e-3);
+  ShotList<double> list({shot_at(start, V3(-v, 0, 0))});
+  Simulation sim(settings, HertzExact{}, FixedRestitution<double>(e), NoPairs{}, std::move(list),
+                 ImpactLog<double>{});
+  sim.run({});
+  const auto& log = sim.observer<ImpactLog<double>>().records();
+  REQUIRE(log.size() == 1);
+  CHECK(log[0].point == V3(15e-3, 2e-3, -10e-3));
+  CHECK(log[0].normal_speed == v);
+  CHECK(log[0].tangential_speed == 0);
+  CHECK(log[0].rebound_velocity.x() / v == doctest::Approx(e).epsilon(3e-3));
+  CHECK(std::abs(log[0].rebound_velocity.z()) <= 1e-12 * v);
 }
 
 TEST_CASE("two shots head-on: one collision, the shot-shot CoR, momentum conserved") {

@@ -2,11 +2,12 @@
 // a contact law, a shot-target restitution model, a pair source for shot-shot contacts, an
 // emitter and any number of observers. SI units (s, m, m/s, kg, N, J); angles in degrees.
 //
-// Target. The flat top face of the target at z = target_height with outward normal +z, of
-// half-width `target_half_width` in x and y (the paper's 30 mm cube: 15e-3; default infinite):
-// a shot whose centre lies over the face and within R of it is in contact. Edges and the
-// cube's sides are not modelled (a first slice; geometry/ will supply them). Shots whose
-// centre leaves the domain box are removed.
+// Target. A rigid wall from geometry/walls.hpp chosen at run time: a Plane (default: z = 0,
+// normal +z), a Rectangle, or a Box (the paper's 30 mm cube, with its edges and sides); one
+// std::visit per step picks the loop, so the choice costs nothing per particle. Impact points
+// are mapped to 2-D by `spot_coordinates` (default: x, y of the plane z = 0) for the spot
+// counter, which suits impacts on one face. Shots whose centre leaves the domain box are
+// removed.
 //
 // Time step: velocity Verlet, kick-drift-kick at a fixed dt, as integrate/binary_impact.hpp:
 //   kick dt/2 (forces of the last evaluation) -> drift dt -> emit -> remove shots outside the
@@ -46,6 +47,7 @@
 #include <type_traits>
 #include <unordered_map>
 #include <utility>
+#include <variant>
 #include <vector>
 
 #include "peendem/contact/contact_law.hpp"
@@ -54,11 +56,16 @@
 #include "peendem/core/material.hpp"
 #include "peendem/core/particles.hpp"
 #include "peendem/emit/emitter.hpp"
+#include "peendem/geometry/walls.hpp"
 #include "peendem/observe/events.hpp"
 #include "peendem/restitution/impact_info.hpp"
 #include "peendem/restitution/spot_counter.hpp"
 
 namespace peendem {
+
+/// The walls a scene's target can be.
+template <class T = double>
+using TargetGeometry = std::variant<Plane<T>, Rectangle<T>, Box<T>>;
 
 template <class T = double>
 struct SceneSettings {
@@ -68,8 +75,8 @@ struct SceneSettings {
   T time_step = std::numeric_limits<T>::quiet_NaN();  ///< dt (s), must be set
   Material<T> shot_material = Material<T>::steel();
   Material<T> target_material = Material<T>::steel();
-  T target_height = T(0);                 ///< z of the target face (m)
-  T target_half_width = infinity;         ///< face extent in x and y around the origin (m)
+  TargetGeometry<T> target = Plane<T>(Vector3::Zero(), Vector3::UnitZ());
+  TargetPlaneCoordinates<T> spot_coordinates{};  ///< impact point -> 2-D, for spot counting
   T shot_target_friction = T(0);          ///< Coulomb mu, shot-target
   T shot_shot_friction = T(0);            ///< Coulomb mu, shot-shot
   T shot_shot_restitution = T(0.5);       ///< normal and tangential CoR, shot-shot (paper: 0.5)
@@ -200,10 +207,6 @@ public:
         emitter_(std::move(emitter)),
         observers_(std::move(observers)...) {
     require_positive("time_step", settings.time_step);
-    require_finite("target_height", settings.target_height);
-    if (!(settings.target_half_width > T(0)))
-      detail::throw_out_of_range("target_half_width",
-                                 detail::format_value(settings.target_half_width), "(0, inf]");
     require_non_negative("shot_target_friction", settings.shot_target_friction);
     require_non_negative("shot_shot_friction", settings.shot_shot_friction);
     require_restitution("shot_shot_restitution", settings.shot_shot_restitution);
@@ -382,42 +385,13 @@ private:
   void evaluate_forces() {
     store_.clear_forces();
     const std::size_t n = store_.size();
-    const T dt = settings_.time_step;
     if (has_gravity_)
       for (std::size_t i = 0; i < n; ++i) store_.force.set(i, store_.mass(i) * settings_.gravity);
 
-    // Shot-target: the face z = target_height, normal +z.
-    const Vector3 normal = Vector3::UnitZ();
-    const T* z = store_.position.z();
-    const T* x = store_.position.x();
-    const T* y = store_.position.y();
-    const T half = settings_.target_half_width;
-    for (std::size_t i = 0; i < n; ++i) {
-      const T radius = store_.radius(i);
-      const T overlap = radius - (z[i] - settings_.target_height);
-      if (!(overlap > T(0)) || std::abs(x[i]) > half || std::abs(y[i]) > half) continue;
-      const T arm = radius - overlap / 2;
-      const Vector3 w = store_.angular_velocity[i];
-      const Vector3 v_centre = store_.velocity[i];
-      const Vector3 v_rel = v_centre - (arm * w).cross(normal);
-      auto [it, started] = target_.try_emplace(store_.id(i));
-      TargetEpisode& e = it->second;
-      if (started) start_target_episode(e, i, v_centre);
-      const auto f = law_.evaluate(e.coefficients, kinematics(overlap, normal, v_rel), e.history, dt);
-      const Vector3 force(f.total.x, f.total.y, f.total.z);
-      const Vector3 ft(f.tangential.x, f.tangential.y, f.tangential.z);
-      const Vector3 torque = -arm * normal.cross(ft);
-      store_.force[i] += force;
-      store_.torque[i] += torque;
-      e.peak_normal_force = std::max(e.peak_normal_force, T(f.normal_force));
-      e.last_step = steps_;
-      ++e.steps_in_contact;
-      e.index_i = std::uint32_t(i);
-      e.force_i = force;
-      e.torque_i = torque;
-    }
+    std::visit([&](const auto& wall) { target_contacts(wall); }, settings_.target);
 
     if constexpr (has_shot_shot) {
+      const T dt = settings_.time_step;
       const auto view = pairs_.pairs();
       for (std::size_t k = 0; k < view.size(); ++k) {
         const std::uint32_t i = view.first(k), j = view.second(k);
@@ -457,16 +431,48 @@ private:
     }
   }
 
-  void start_target_episode(TargetEpisode& e, std::size_t i, const Vector3& v) {
+  template <class Wall>
+  void target_contacts(const Wall& wall) {
+    const std::size_t n = store_.size();
+    const T dt = settings_.time_step;
+    for (std::size_t i = 0; i < n; ++i) {
+      const T radius = store_.radius(i);
+      const WallContact<T> contact = wall.contact(Vector3(store_.position[i]), radius);
+      if (!contact.touching()) continue;
+      const Vector3& normal = contact.normal;
+      const T arm = radius - contact.overlap / 2;
+      const Vector3 w = store_.angular_velocity[i];
+      const Vector3 v_centre = store_.velocity[i];
+      const Vector3 v_rel = v_centre - (arm * w).cross(normal);
+      auto [it, started] = target_.try_emplace(store_.id(i));
+      TargetEpisode& e = it->second;
+      if (started) start_target_episode(e, i, v_centre, contact);
+      const auto f =
+          law_.evaluate(e.coefficients, kinematics(contact.overlap, normal, v_rel), e.history, dt);
+      const Vector3 force(f.total.x, f.total.y, f.total.z);
+      const Vector3 ft(f.tangential.x, f.tangential.y, f.tangential.z);
+      const Vector3 torque = -arm * normal.cross(ft);
+      store_.force[i] += force;
+      store_.torque[i] += torque;
+      e.peak_normal_force = std::max(e.peak_normal_force, T(f.normal_force));
+      e.last_step = steps_;
+      ++e.steps_in_contact;
+      e.index_i = std::uint32_t(i);
+      e.force_i = force;
+      e.torque_i = torque;
+    }
+  }
+
+  void start_target_episode(TargetEpisode& e, std::size_t i, const Vector3& v,
+                            const WallContact<T>& contact) {
     TargetImpact<T>& r = e.extra.impact;
     r.shot_id = store_.id(i);
     r.time = time_;
-    const Vector3 centre = store_.position[i];
-    r.point = Vector3(centre.x(), centre.y(), settings_.target_height);
+    r.point = contact.point;
     r.velocity = v;
     r.impact_speed = v.norm();
-    r.normal_speed = -v.z();
-    r.tangential_speed = std::hypot(v.x(), v.y());
+    r.normal_speed = -v.dot(contact.normal);
+    r.tangential_speed = (v + r.normal_speed * contact.normal).norm();
     // atan2 keeps the angle exact at 90 degrees; a shot pressed on without approach gets <= 0.
     r.impact_angle = T(std::atan2(double(r.normal_speed), double(r.tangential_speed)) * 180.0 /
                        std::numbers::pi);
@@ -474,8 +480,8 @@ private:
     info.impact_speed = r.impact_speed;
     info.impact_angle = r.impact_angle;
     if constexpr (counts_spots)
-      info.spot_count = std::uint32_t(spots_.count_and_record(
-          typename SpotCounter<T>::Vector2(r.point.x(), r.point.y())));
+      info.spot_count =
+          std::uint32_t(spots_.count_and_record(settings_.spot_coordinates(r.point)));
     r.spot_count = info.spot_count;
     r.normal_restitution = restitution_.normal(info);
     r.tangential_restitution = restitution_.tangential(info);
