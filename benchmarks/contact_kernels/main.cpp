@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <cmath>
 #include <map>
 #include <memory>
@@ -28,7 +29,17 @@ using namespace peendem;
 
 namespace {
 
-using clock_type = std::chrono::steady_clock;
+/// CPU time of this thread (as Google Benchmark's default timing), so the roofline fraction
+/// agrees with time_per_pair on a machine shared with other work.
+struct clock_type {
+  using duration = std::chrono::nanoseconds;
+  using time_point = std::chrono::time_point<clock_type, duration>;
+  static time_point now() noexcept {
+    timespec t{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+    return time_point(duration(std::int64_t(t.tv_sec) * 1000000000 + t.tv_nsec));
+  }
+};
 
 // ---------------------------------------------------------------------------------------------
 // Machine limits
