@@ -482,6 +482,10 @@ TEST_CASE("export options are validated") {
   CHECK(message_of([&] {
           (void)write_abaqus_input(out, model, std::vector<FemImpact<double>>{});
         }).find("impacts") != std::string::npos);
+  // The default block spans [-1, 1] mm: a spot at x = 5 mm is off the face.
+  const std::vector<FemImpact<double>> off{{0.0, {5e-3, 0, 0}, {0, 0, -1}, 1e-4}};
+  CHECK(message_of([&] { (void)write_abaqus_input(out, model, off); })
+            .find("impact.point of impact 0 = (0.005, 0)") != std::string::npos);
 }
 
 TEST_CASE("CalculiX .dat: last stress block, element means, profile by depth, CSV") {

@@ -368,6 +368,19 @@ AbaqusExport<T> write_abaqus_input(std::ostream& out, const StaticModel<T>& mode
   const T spacing = std::sqrt(std::max((x_hi - x_lo) * (y_hi - y_lo), T(0)) /
                               T(mesh.surface_nodes.size()));
   const detail::SurfaceGrid<T> grid(mesh, std::max(largest_radius, spacing));
+  for (std::size_t i = 0; i < impacts.size(); ++i) {  // a spot off the face: a frame mistake
+    const auto& p = impacts[i].point;
+    const T margin = result.load_radii[i];
+    if (p.x() < x_lo - margin || p.x() > x_hi + margin || p.y() < y_lo - margin ||
+        p.y() > y_hi + margin)
+      throw invalid_argument(
+          "impact.point", "impact.point of impact " + std::to_string(i) + " = (" +
+                              detail::format_value(p.x()) + ", " + detail::format_value(p.y()) +
+                              ") is outside the allowed range: the peened face [" +
+                              detail::format_value(x_lo) + ", " + detail::format_value(x_hi) +
+                              "] x [" + detail::format_value(y_lo) + ", " +
+                              detail::format_value(y_hi) + "] widened by the load radius");
+  }
   for (std::size_t i = 0; i < impacts.size(); ++i) {
     const FemImpact<T>& m = impacts[i];
     const T radius = result.load_radii[i];
