@@ -242,6 +242,7 @@ TEST_CASE("a stream without shot-shot contacts hits the face at exactly the emit
 TEST_CASE("kinetic energy in = out + dissipated, over a scene with all contact kinds") {
   auto p = paper_nozzle_parameters<double>(100.0, 75.0);
   p.seed = 11;
+  p.inner_diameter = 2.5e-3;  // a narrow jet: repeated impacts at a spot even with few shots
   p.gravity = V3(0, 0, -9.81);
   auto settings = nozzle_settings(scale_shots);
   settings.gravity = p.gravity;
@@ -276,8 +277,22 @@ TEST_CASE("kinetic energy in = out + dissipated, over a scene with all contact k
   CHECK(ledger.emitted == doctest::Approx(scale_shots * 0.5 * shot_mass * 1e4).epsilon(1e-6));
   // Spot counts: later impacts near earlier ones raise the table's CoR.
   const auto& log = sim.observer<ImpactLog<double>>().records();
-  for (const auto& r : log)
-    CHECK(r.normal_restitution == ImpactCountTable<double>{}.normal({r.impact_speed, r.impact_angle, r.spot_count}));
+  std::size_t repeated = 0;
+  for (const auto& r : log) {
+    CHECK(r.normal_restitution ==
+          ImpactCountTable<double>{}.normal({r.impact_speed, r.impact_angle, r.spot_count}));
+    // Brute force: earlier impacts within one shot diameter (same-step starts may go either way).
+    std::size_t earlier = 0, same_step = 0;
+    for (const auto& q : log) {
+      if (&q == &r || (q.point - r.point).norm() > 0.58e-3) continue;
+      earlier += q.time < r.time;
+      same_step += q.time == r.time;
+    }
+    CHECK(r.spot_count >= earlier);
+    CHECK(r.spot_count <= earlier + same_step);
+    repeated += r.spot_count > 0;
+  }
+  CHECK(repeated > 0);
 }
 
 TEST_CASE("the same seed gives a byte-identical impact log; another seed does not") {
@@ -319,6 +334,10 @@ TEST_CASE("run stops on simulated time and on shots emitted; step() drives it by
   CHECK(sim.run(until) == StopReason::simulated_time);
   CHECK(sim.steps() == steps + 12);
   CHECK(sim.run({}, [](const auto&) { return false; }) == StopReason::callback);
+  StopConditions<double> impacts;
+  impacts.target_impacts = 3;
+  CHECK(sim.run(impacts) == StopReason::target_impacts);
+  CHECK(sim.target_impacts() == 3);
 }
 
 TEST_CASE("invalid settings name the setting") {

@@ -106,12 +106,14 @@ template <class T = double>
 struct StopConditions {
   T simulated_time = std::numeric_limits<T>::infinity();  ///< stop at time >= this (s)
   std::size_t shots_emitted = std::numeric_limits<std::size_t>::max();  ///< stop once emitted
+  /// Stop once this many shot-target contact episodes have ended.
+  std::size_t target_impacts = std::numeric_limits<std::size_t>::max();
   /// Stop once the shot limit (SceneSettings::shot_limit) is reached and no shot is left.
   bool drained = true;
   std::uint64_t steps = std::numeric_limits<std::uint64_t>::max();  ///< steps of this run
 };
 
-enum class StopReason { simulated_time, shots_emitted, drained, steps, callback };
+enum class StopReason { simulated_time, shots_emitted, target_impacts, drained, steps, callback };
 
 namespace detail {
 struct NoStepCallback {
@@ -245,6 +247,7 @@ public:
     for (std::uint64_t k = 0;; ++k) {
       if (time_ >= stop.simulated_time) return StopReason::simulated_time;
       if (shots_emitted_ >= stop.shots_emitted) return StopReason::shots_emitted;
+      if (target_impacts_ >= stop.target_impacts) return StopReason::target_impacts;
       if (stop.drained && shots_emitted_ >= settings_.shot_limit && store_.empty())
         return StopReason::drained;
       if (k >= stop.steps) return StopReason::steps;
@@ -264,6 +267,8 @@ public:
   /// Shots that entered the scene (at most the shot limit).
   [[nodiscard]] std::size_t shots_emitted() const noexcept { return shots_emitted_; }
   [[nodiscard]] std::size_t shots_removed() const noexcept { return shots_removed_; }
+  /// Shot-target contact episodes that have ended.
+  [[nodiscard]] std::size_t target_impacts() const noexcept { return target_impacts_; }
   [[nodiscard]] const SceneSettings<T>& settings() const noexcept { return settings_; }
   [[nodiscard]] const ParticleStore<T>& particles() const noexcept { return store_; }
   /// Mutable access for users who drive the scene; changing positions is their responsibility.
@@ -520,6 +525,7 @@ private:
                                ? Vector3(store_.velocity[i])
                                : Vector3::Constant(std::numeric_limits<T>::quiet_NaN());
       target_.erase(it);
+      ++target_impacts_;
       std::apply([&](auto&... o) { (notify_target(o, r), ...); }, observers_);
     }
     if constexpr (has_shot_shot) {
@@ -572,6 +578,7 @@ private:
   std::uint64_t particle_steps_ = 0;
   std::size_t shots_emitted_ = 0;
   std::size_t shots_removed_ = 0;
+  std::size_t target_impacts_ = 0;
   bool has_gravity_ = false;
 };
 
