@@ -5,7 +5,8 @@
 // fraction of its roofline bound. Results and the command: RESULTS.md.
 //
 // Names: BM_<kernel>_<scalar|simd><T>/<particles>; the scalar and SIMD variants of a kernel
-// differ only in that word. Counters: pairs_per_s (candidate pairs per second), time_per_pair,
+// differ only in that word (both run the same contact-list machinery); BM_<kernel>_plain_scalar
+// is a plain per-pair loop over the same pairs and the same law text, for an honest ratio. Counters: pairs_per_s (candidate pairs per second), time_per_pair,
 // roofline (bound time / measured time, 1 = at the bound) and the hand counts flops_per_pair,
 // bytes_per_pair used for it.
 #include <benchmark/benchmark.h>
@@ -262,6 +263,72 @@ void BM_hertz_mindlin_simd(benchmark::State& st) {
   run_law<HertzMindlinTsuji, simd_lanes<>, T>(st, &Scene<T>::mindlin, mindlin_cost);
 }
 
+/// The plain scalar loop over the same pairs, for an honest SIMD/scalar ratio: one pair at a
+/// time, a branch on contact, the law's own formula (detail::pair_block<T>, the text the pair
+/// loop instantiates), each result added to both particles at once. No contact list, no lane
+/// buffers: what a straightforward per-pair loop costs.
+template <class Law, class T>
+void run_plain(benchmark::State& state, const ContactCoefficients<T> Scene<T>::*coefficients,
+               const KernelCost& cost) {
+  auto& s = scene<T>(std::size_t(state.range(0)));
+  const Law law{};
+  const auto c = s.*coefficients;
+  pair_history_t<Law, T> history(s.first.size());
+  const T dt = T(1e-8);
+  StoreAccess<T> p(s.store);
+  s.store.clear_forces();
+  using slots = HistorySlots<typename Law::tangential_law>;
+  constexpr int hs = Law::needs_history ? slots::count : 0;
+  const std::uint32_t* first = s.first.data();
+  const std::uint32_t* second = s.second.data();
+  const std::size_t n = s.first.size();
+  const auto t0 = clock_type::now();
+  for (auto _ : state) {
+    for (std::size_t k = 0; k < n; ++k) {
+      const std::uint32_t i = first[k], j = second[k];
+      detail::RelativeLanes<T> in;
+      in.d = p.position(i) - p.position(j);
+      in.ri = p.radius(i), in.rj = p.radius(j);
+      if (!(detail::pair_contact_measure(in.d, in.ri, in.rj) > T(0))) {
+        for (int q = 0; q < hs; ++q) history.slot(q)[k] = T(0);
+        continue;
+      }
+      in.dv = p.velocity(i) - p.velocity(j);
+      in.wi = p.angular_velocity(i), in.wj = p.angular_velocity(j);
+      typename Law::template History<T> h{};
+      if constexpr (hs > 0) h = history.get(k);
+      detail::BlockOutput<T, 1> out;
+      detail::pair_block<T>(law, c, in, h, dt, out);
+      if constexpr (hs > 0) {
+        T v[hs];
+        slots::to_slots(h, v);
+        for (int q = 0; q < hs; ++q) history.slot(q)[k] = v[q];
+      }
+      const Vec3<T> f{out.force[0][0], out.force[1][0], out.force[2][0]};
+      p.add_force(i, f), p.add_force(j, -f);
+      if constexpr (detail::law_needs<Law>::tangential) {
+        p.add_torque(i, {out.torque_i[0][0], out.torque_i[1][0], out.torque_i[2][0]});
+        p.add_torque(j, {out.torque_j[0][0], out.torque_j[1][0], out.torque_j[2][0]});
+      }
+    }
+    benchmark::ClobberMemory();
+  }
+  const double seconds = std::chrono::duration<double>(clock_type::now() - t0).count();
+  set_counters(state, s, cost, seconds, double(state.iterations()));
+}
+template <class T>
+void BM_hertz_plain_scalar(benchmark::State& st) {
+  run_plain<HertzElastic, T>(st, &Scene<T>::hertz, hertz_cost);
+}
+template <class T>
+void BM_hertz_tsuji_plain_scalar(benchmark::State& st) {
+  run_plain<HertzTsuji, T>(st, &Scene<T>::tsuji, tsuji_cost);
+}
+template <class T>
+void BM_hertz_mindlin_plain_scalar(benchmark::State& st) {
+  run_plain<HertzMindlinTsuji, T>(st, &Scene<T>::mindlin, mindlin_cost);
+}
+
 /// Gather alternative: the hardware gather instruction instead of scalar loads.
 template <class T>
 void BM_hertz_tsuji_simd_hwgather(benchmark::State& st) {
@@ -368,6 +435,9 @@ PEENDEM_KERNEL(BM_hertz_tsuji_scalar)
 PEENDEM_KERNEL(BM_hertz_tsuji_simd)
 PEENDEM_KERNEL(BM_hertz_mindlin_scalar)
 PEENDEM_KERNEL(BM_hertz_mindlin_simd)
+PEENDEM_KERNEL(BM_hertz_plain_scalar)
+PEENDEM_KERNEL(BM_hertz_tsuji_plain_scalar)
+PEENDEM_KERNEL(BM_hertz_mindlin_plain_scalar)
 BENCHMARK_TEMPLATE(BM_hertz_tsuji_handwritten, double)->Arg(10000)->Arg(100000);
 BENCHMARK_TEMPLATE(BM_hertz_tsuji_simd_hwgather, double)->Arg(10000)->Arg(100000);
 BENCHMARK_TEMPLATE(BM_hertz_tsuji_simd_hwgather, float)->Arg(10000)->Arg(100000);

@@ -12,18 +12,20 @@
 //   F_i = F, F_j = -F,  T_i = -a_i (n x F_t),  T_j = -a_j (n x F_t)
 // Pairs with delta <= 0 exert nothing and their history is reset to zero.
 //
-// Gathers are scalar loads into an aligned lane buffer then one aligned load (faster than
-// hardware gathers on the machines measured, benchmarks/contact_kernels/RESULTS.md).
+// Per chunk of candidates, a scalar contact test lists the pairs in contact without branches;
+// their data are then gathered by scalar loads into unit-stride lane buffers (faster than
+// hardware gathers on the machines measured, benchmarks/contact_kernels/RESULTS.md), so the
+// batches of the law are aligned loads with every lane a contact (pair_loop below).
 // Accumulation is conflict-free by construction: each batch's results are added to the
-// particles by a scalar pass over its lanes in pair order (runs of equal first index summed in
-// registers first, RunAccumulator), so the sums are the same as the scalar loop's and are
-// deterministic.
+// particles by a scalar pass over its lanes in pair order (DirectAccumulator), so the sums are
+// the same as the scalar loop's and deterministic.
 //
 // The particles are reached through the ParticleAccess concept, so a host solver's own arrays
 // (any layout) are used in place; ParticleStore is one model (StoreAccess), StridedParticles
 // covers array-of-structs and structure-of-arrays hosts.
 #pragma once
 
+#include <algorithm>
 #include <concepts>
 #include <cstddef>
 #include <cstdint>
@@ -334,20 +336,17 @@ PEENDEM_PAIR_INLINE ContactCoefficients<S> broadcast(const ContactCoefficients<T
           S(c.friction)};
 }
 
-/// Lane buffers of one block of W pairs.
-template <class T, std::size_t W>
-struct BlockInput {
-  alignas(64) T xi[3][W], xj[3][W], vi[3][W], vj[3][W], wi[3][W], wj[3][W], ri[W], rj[W];
-};
+/// Per-pair results of one block of W pairs.
 template <class T, std::size_t W>
 struct BlockOutput {
   alignas(64) T force[3][W], torque_i[3][W], torque_j[3][W];
 };
 
-/// The particle data of a block of pairs, one lane per pair.
+/// What the physics of a block of pairs reads, one lane per pair: relative position and
+/// velocity (i minus j), radii, angular velocities.
 template <class S>
-struct LaneInput {
-  Vec3<S> xi, xj, vi, vj, wi, wj;
+struct RelativeLanes {
+  Vec3<S> d, dv, wi, wj;
   S ri, rj;
 };
 
@@ -367,123 +366,6 @@ struct law_needs {
   using type = fields<velocity, tangential>;
 };
 
-/// Loads lanes [0, count) of the block from the particles into lane buffers; lanes beyond count
-/// get zero radius at the origin, so they compute delta = 0 (not in contact) and stay finite.
-template <class Need, class T, std::size_t W, class Access>
-PEENDEM_PAIR_INLINE void gather_block(const Access& p, const std::uint32_t* first,
-                                      const std::uint32_t* second, std::size_t count,
-                                      BlockInput<T, W>& in) {
-  auto put = [](T (&dst)[3][W], std::size_t l, const Vec3<T>& v) {
-    dst[0][l] = v.x, dst[1][l] = v.y, dst[2][l] = v.z;
-  };
-  for (std::size_t l = 0; l < count; ++l) {
-    const std::size_t i = first[l], j = second[l];
-    put(in.xi, l, p.position(i));
-    put(in.xj, l, p.position(j));
-    in.ri[l] = p.radius(i);
-    in.rj[l] = p.radius(j);
-    if constexpr (Need::velocity) {
-      put(in.vi, l, p.velocity(i));
-      put(in.vj, l, p.velocity(j));
-    }
-    if constexpr (Need::tangential) {
-      put(in.wi, l, p.angular_velocity(i));
-      put(in.wj, l, p.angular_velocity(j));
-    }
-  }
-  const Vec3<T> zero{T(0), T(0), T(0)};
-  for (std::size_t l = count; l < W; ++l) {
-    put(in.xi, l, zero), put(in.xj, l, zero), put(in.vi, l, zero), put(in.vj, l, zero);
-    put(in.wi, l, zero), put(in.wj, l, zero);
-    in.ri[l] = in.rj[l] = T(0);
-  }
-}
-
-template <class S, class Need, class T, std::size_t W>
-PEENDEM_PAIR_INLINE LaneInput<S> load_block(const BlockInput<T, W>& in) {
-  using io = lane_io<S>;
-  auto load3 = [](const T (&a)[3][W]) {
-    return Vec3<S>{io::load(a[0]), io::load(a[1]), io::load(a[2])};
-  };
-  LaneInput<S> l;
-  l.xi = load3(in.xi), l.xj = load3(in.xj);
-  l.ri = io::load(in.ri), l.rj = io::load(in.rj);
-  if constexpr (Need::velocity) l.vi = load3(in.vi), l.vj = load3(in.vj);
-  if constexpr (Need::tangential) l.wi = load3(in.wi), l.wj = load3(in.wj);
-  return l;
-}
-
-/// A full block built in registers from scalar loads (no round trip through a lane buffer,
-/// whose scalar stores would keep the wide load from forwarding).
-template <class B, class F, std::size_t... L>
-PEENDEM_PAIR_INLINE B lanes_from(const F& get, std::index_sequence<L...>) {
-  return B{get(L)...};
-}
-template <class B, class Need, class Access>
-PEENDEM_PAIR_INLINE LaneInput<B> load_lanes(const Access& p, const std::uint32_t* first,
-                                            const std::uint32_t* second) {
-  constexpr auto seq = std::make_index_sequence<B::size>{};
-  auto v3 = [&](auto field, const std::uint32_t* idx) {
-    return Vec3<B>{lanes_from<B>([&](std::size_t l) { return field(idx[l]).x; }, seq),
-                   lanes_from<B>([&](std::size_t l) { return field(idx[l]).y; }, seq),
-                   lanes_from<B>([&](std::size_t l) { return field(idx[l]).z; }, seq)};
-  };
-  auto pos = [&](std::size_t i) { return p.position(i); };
-  LaneInput<B> l;
-  l.xi = v3(pos, first), l.xj = v3(pos, second);
-  l.ri = lanes_from<B>([&](std::size_t k) { return p.radius(first[k]); }, seq);
-  l.rj = lanes_from<B>([&](std::size_t k) { return p.radius(second[k]); }, seq);
-  if constexpr (Need::velocity) {
-    auto vel = [&](std::size_t i) { return p.velocity(i); };
-    l.vi = v3(vel, first), l.vj = v3(vel, second);
-  }
-  if constexpr (Need::tangential) {
-    auto ang = [&](std::size_t i) { return p.angular_velocity(i); };
-    l.wi = v3(ang, first), l.wj = v3(ang, second);
-  }
-  return l;
-}
-
-/// Hardware gathers from unit-stride arrays (a full block of W = B::size pairs).
-template <class B, class Need, class T>
-PEENDEM_PAIR_INLINE LaneInput<B> gather_lanes(const SoaArrays<T>& a, const std::uint32_t* first,
-                                              const std::uint32_t* second) {
-  using A = typename B::arch_type;
-  using index_type = std::conditional_t<sizeof(T) == 8, std::int64_t, std::int32_t>;
-  using I = xsimd::batch<index_type, A>;
-  static_assert(I::size == B::size);
-  const I ii = I::load_unaligned(first), jj = I::load_unaligned(second);
-  auto g3 = [](const T* const (&c)[3], const I& idx) {
-    return Vec3<B>{B::gather(c[0], idx), B::gather(c[1], idx), B::gather(c[2], idx)};
-  };
-  LaneInput<B> l;
-  l.xi = g3(a.position, ii), l.xj = g3(a.position, jj);
-  l.ri = B::gather(a.radius, ii), l.rj = B::gather(a.radius, jj);
-  if constexpr (Need::velocity) l.vi = g3(a.velocity, ii), l.vj = g3(a.velocity, jj);
-  if constexpr (Need::tangential)
-    l.wi = g3(a.angular_velocity, ii), l.wj = g3(a.angular_velocity, jj);
-  return l;
-}
-
-/// Lanes [0, count) of the pairs (first[l], second[l]) by the chosen route.
-template <class S, class Need, gather_mode Gather, class Access>
-PEENDEM_PAIR_INLINE LaneInput<S> lanes_of(const Access& p, const std::uint32_t* first,
-                                          const std::uint32_t* second, std::size_t count) {
-  using T = typename Access::scalar_type;
-  constexpr std::size_t W = lane_io<S>::width;
-  if constexpr (W > 1) {
-    if (count == W) {
-      if constexpr (HasSoaArrays<Access> && Gather == gather_mode::hardware)
-        return gather_lanes<S, Need>(p.soa(), first, second);
-      else
-        return load_lanes<S, Need>(p, first, second);
-    }
-  }
-  BlockInput<T, W> in;
-  gather_block<Need>(p, first, second, count, in);
-  return load_block<S, Need>(in);
-}
-
 /// Unit normal from j to i (+z when the centres coincide) and overlap delta.
 template <class S>
 struct PairGeometry {
@@ -491,31 +373,29 @@ struct PairGeometry {
   S overlap;
 };
 template <class S>
-PEENDEM_PAIR_INLINE PairGeometry<S> pair_geometry(const LaneInput<S>& in) {
+PEENDEM_PAIR_INLINE PairGeometry<S> pair_geometry(const RelativeLanes<S>& in) {
   using std::sqrt;
   const S zero(0), one(1);
-  const Vec3<S> d = in.xi - in.xj;
-  const S dist = sqrt(dot(d, d));
+  const S dist = sqrt(dot(in.d, in.d));
   const auto apart = dist > zero;
   const S inv_dist = one / select(apart, dist, one);
-  return {select(apart, inv_dist * d, Vec3<S>{zero, zero, one}), in.ri + in.rj - dist};
+  return {select(apart, inv_dist * in.d, Vec3<S>{zero, zero, one}), in.ri + in.rj - dist};
 }
 
 /// Contact test of the first pass, (r_i + r_j)^2 - |d|^2 > 0: the sign of delta without the
 /// square root. At the touch (|delta| of an ulp) it may decide differently from delta > 0; the
-/// contact dropped or kept there carries no elastic force, and the same test serves scalar and
-/// batch paths, so both list the same pairs.
-template <class S>
-PEENDEM_PAIR_INLINE S pair_contact_measure(const LaneInput<S>& in) {
-  const Vec3<S> d = in.xi - in.xj;
-  const S reach = in.ri + in.rj;
+/// contact dropped or kept there carries no elastic force. Scalar and batch paths share this
+/// (scalar) pass, so both list exactly the same pairs.
+template <class T>
+PEENDEM_PAIR_INLINE T pair_contact_measure(const Vec3<T>& d, T ri, T rj) {
+  const T reach = ri + rj;
   return reach * reach - dot(d, d);
 }
 
 /// The physics of a block of pairs, written once over S (T or a batch).
 template <class S, class Law, class T, std::size_t W>
 PEENDEM_PAIR_INLINE void pair_block(const Law& law, const ContactCoefficients<S>& c,
-                                    const LaneInput<S>& in,
+                                    const RelativeLanes<S>& in,
                                     typename Law::template History<S>& history, S dt,
                                     BlockOutput<T, W>& out) {
   using io = lane_io<S>;
@@ -529,7 +409,7 @@ PEENDEM_PAIR_INLINE void pair_block(const Law& law, const ContactCoefficients<S>
   const auto touching = overlap > zero;
 
   Vec3<S> v = zero3;
-  if constexpr (need::velocity) v = in.vi - in.vj;
+  if constexpr (need::velocity) v = in.dv;
   S arm_i = zero, arm_j = zero;
   if constexpr (need::tangential) {
     arm_i = in.ri - S(0.5) * overlap;
@@ -553,55 +433,84 @@ PEENDEM_PAIR_INLINE void pair_block(const Law& law, const ContactCoefficients<S>
   }
 }
 
-/// Reads and writes the history of the pairs pair[0 .. count) (scattered pair indices).
-template <class S, class Law, class T, class H>
-struct BlockHistory {
-  using slots = HistorySlots<typename Law::tangential_law>;
-  static constexpr std::size_t W = lane_io<S>::width;
+/// Hides a loop counter from the optimiser (no instruction): keeps GCC from vectorising the
+/// scalar passes with emulated gathers, which spills registers and ran 1.5x slower.
+PEENDEM_PAIR_INLINE void opaque(std::size_t& l) noexcept {
+#if defined(__GNUC__)
+  asm("" : "+r"(l));
+#else
+  (void)l;
+#endif
+}
 
-  PEENDEM_PAIR_INLINE static typename Law::template History<S> load(const H& h,
-                                                                     const std::uint32_t* pair,
-                                                                     std::size_t count) {
-    S s[slots::count];
-    for (int q = 0; q < slots::count; ++q) {
-      const T* src = h.slot(q);
-      if constexpr (W == 1) {
-        s[q] = src[pair[0]];
-      } else {
-        alignas(64) T buf[W] = {};
-        for (std::size_t l = 0; l < count; ++l) buf[l] = src[pair[l]];
-        s[q] = S::load_aligned(buf);
-      }
-    }
-    return slots::from_slots(static_cast<const S*>(s));
-  }
-  PEENDEM_PAIR_INLINE static void store(H& h, const std::uint32_t* pair, std::size_t count,
-                                        const typename Law::template History<S>& value) {
-    S s[slots::count];
-    slots::to_slots(value, s);
-    for (int q = 0; q < slots::count; ++q) {
-      T* dst = h.slot(q);
-      if constexpr (W == 1) {
-        dst[pair[0]] = s[q];
-      } else {
-        alignas(64) T buf[W];
-        s[q].store_aligned(buf);
-        for (std::size_t l = 0; l < count; ++l) dst[pair[l]] = buf[l];
-      }
-    }
-  }
+/// Candidate pairs per chunk of the loop: the chunk's lane buffers (ChunkLanes) stay in L1.
+inline constexpr std::size_t pair_chunk = 256;
+/// Room past the listed contacts for the padding lanes of the last block (the widest batch).
+inline constexpr std::size_t lane_pad = 64;
+
+/// The listed contacts of one chunk as unit-stride lane buffers (structure of arrays), filled by
+/// scalar loads in pass 1b and read by aligned batch loads in pass 2. Arrays a law does not need
+/// have one element.
+template <class T, class Need, int HistorySlotCount>
+struct ChunkLanes {
+  static constexpr std::size_t N = pair_chunk + lane_pad;
+  static constexpr std::size_t NV = Need::velocity ? N : 1;
+  static constexpr std::size_t NW = Need::tangential ? N : 1;
+  static constexpr std::size_t NH = HistorySlotCount > 0 ? N : 1;
+  static constexpr int HS = HistorySlotCount > 0 ? HistorySlotCount : 1;
+  alignas(64) std::uint32_t first[N], second[N], pair[N];
+  alignas(64) T d[3][N];
+  alignas(64) T ri[N], rj[N];
+  alignas(64) T dv[3][NV];
+  alignas(64) T wi[3][NW], wj[3][NW];
+  alignas(64) T history[HS][NH];
 };
 
-/// Pairs per chunk of the two-pass loop (its index lists stay in L1).
-inline constexpr std::size_t pair_chunk = 512;
+/// Lanes of the block starting at listed contact b (aligned loads from the chunk buffers).
+template <class S, class Need, class Buf>
+PEENDEM_PAIR_INLINE RelativeLanes<S> load_relative(const Buf& buf, std::size_t b) {
+  using io = lane_io<S>;
+  auto load3 = [&](const auto& a) { return Vec3<S>{io::load(a[0] + b), io::load(a[1] + b), io::load(a[2] + b)}; };
+  RelativeLanes<S> l;
+  l.d = load3(buf.d);
+  l.ri = io::load(buf.ri + b), l.rj = io::load(buf.rj + b);
+  if constexpr (Need::velocity) l.dv = load3(buf.dv);
+  if constexpr (Need::tangential) l.wi = load3(buf.wi), l.wj = load3(buf.wj);
+  return l;
+}
 
-/// The loop, in chunks of candidate pairs and two passes per chunk:
-///  1. overlap of every candidate (positions and radii only); the pairs in contact are listed
-///     without branches, and the history of the others is reset to zero;
-///  2. the law on the listed pairs only, W at a time, handing each block's results to
-///     `emit(first, second, pair, count, out)` (pair = positions in the candidate list).
-/// Most candidates of a Verlet list are not in contact (~60 % in a dense packing): pass 2 does
-/// the expensive gathers, physics and scatter for contacts only.
+/// Hardware gathers (gather_mode::hardware) of the velocities and spins of a full block from
+/// unit-stride arrays; positions and radii still come from the chunk buffers.
+template <class B, class Need, class T>
+PEENDEM_PAIR_INLINE void gather_motion(const SoaArrays<T>& a, const std::uint32_t* first,
+                                       const std::uint32_t* second, RelativeLanes<B>& l) {
+  using A = typename B::arch_type;
+  using index_type = std::conditional_t<sizeof(T) == 8, std::int64_t, std::int32_t>;
+  using I = xsimd::batch<index_type, A>;
+  static_assert(I::size == B::size);
+  alignas(64) index_type fi[B::size], si[B::size];
+  for (std::size_t k = 0; k < B::size; ++k) fi[k] = first[k], si[k] = second[k];
+  const I ii = I::load_aligned(fi), jj = I::load_aligned(si);
+  auto g3 = [](const T* const (&c)[3], const I& idx) {
+    return Vec3<B>{B::gather(c[0], idx), B::gather(c[1], idx), B::gather(c[2], idx)};
+  };
+  if constexpr (Need::velocity) l.dv = g3(a.velocity, ii) - g3(a.velocity, jj);
+  if constexpr (Need::tangential) l.wi = g3(a.angular_velocity, ii), l.wj = g3(a.angular_velocity, jj);
+}
+
+/// The loop, in chunks of candidate pairs, each in passes (the scalar passes are shared by both
+/// paths, so scalar and batch list exactly the same contacts):
+///  1. the contact test of every candidate (positions and radii only, scalar) into a byte per
+///     candidate, then the positions of the contacts listed without branches (the index is
+///     always written, the count advances by the byte). Keeping the test's latency out of the
+///     listing loop's store addresses was measured 5-10 % faster than listing in the test loop;
+///  1b. for the listed pairs only, scalar loads of the relative position and velocity, radii,
+///     spins and history into the chunk's lane buffers, padded to a whole block by lanes with
+///     zero radius at zero distance (no contact, finite); the chunk's history is then zeroed,
+///     which resets the candidates not in contact;
+///  2. the law on the listed pairs, W at a time from aligned loads, every lane a contact,
+///     handing each block's results to `emit(first, second, pair, count, out)` (pair =
+///     positions in the candidate list); the contacts' history written back after the chunk.
 template <class Lanes, class Law, class T, class Access, class H, class Emit>
 void pair_loop(const Law& law, const ContactCoefficients<T>& coefficients, const Access& particles,
                const PairList& pairs, H* history, T dt, Emit&& emit) {
@@ -609,64 +518,92 @@ void pair_loop(const Law& law, const ContactCoefficients<T>& coefficients, const
   constexpr std::size_t W = lane_io<S>::width;
   constexpr gather_mode Gather = Lanes::gather;
   using need = typename law_needs<Law>::type;
-  using hist = BlockHistory<S, Law, T, H>;
-  static_assert(pair_chunk % W == 0);
+  using slots = HistorySlots<typename Law::tangential_law>;
+  constexpr int HS = Law::needs_history ? slots::count : 0;
+  static_assert(lane_pad >= W);
+  constexpr bool hardware = W > 1 && Gather == gather_mode::hardware && HasSoaArrays<Access>;
   const ContactCoefficients<S> c = broadcast<S>(coefficients);
   const S dt_lanes(dt);
   BlockOutput<T, W> out;
   if constexpr (!law_needs<Law>::tangential)
     for (int q = 0; q < 3; ++q)
       for (std::size_t l = 0; l < W; ++l) out.torque_i[q][l] = out.torque_j[q][l] = T(0);
-  alignas(64) std::uint32_t sel_first[pair_chunk], sel_second[pair_chunk], sel_pair[pair_chunk + W];
-  alignas(64) T overlap_buf[W];
-
-  alignas(64) std::uint32_t chunk_first[pair_chunk], chunk_second[pair_chunk];
+  ChunkLanes<T, need, HS> buf;
+  alignas(64) std::uint32_t sel[pair_chunk];
+  alignas(64) std::uint8_t touching[pair_chunk];
 
   for (std::size_t k0 = 0; k0 < pairs.size; k0 += pair_chunk) {
     const std::size_t m = pairs.size - k0 < pair_chunk ? pairs.size - k0 : pair_chunk;
-    // The chunk's indices as two unit-stride arrays (copied only for strided pair records).
-    const std::uint32_t* cf = pairs.first + k0;
-    const std::uint32_t* cs = pairs.second + k0;
-    if (pairs.stride != 1) {
-      for (std::size_t l = 0; l < m; ++l)
-        chunk_first[l] = pairs.first_at(k0 + l), chunk_second[l] = pairs.second_at(k0 + l);
-      cf = chunk_first, cs = chunk_second;
-    }
+    // Pass 1: contact test, then the branch-free list of the contacts.
     std::size_t listed = 0;
-    for (std::size_t k = k0; k < k0 + m; k += W) {
-      const std::size_t count = k0 + m - k < W ? k0 + m - k : W;
-      const auto lanes =
-          lanes_of<S, geometry_fields, Gather>(particles, cf + (k - k0), cs + (k - k0), count);
-      const S measure = pair_contact_measure(lanes);
-      lane_io<S>::store(overlap_buf, measure);
-      for (std::size_t l = 0; l < count; ++l) {
-        sel_pair[listed] = std::uint32_t(k + l);  // branch-free: kept only if touching
-        listed += overlap_buf[l] > T(0);
-      }
-      if constexpr (Law::needs_history) {
-        for (int q = 0; q < H::slot_count; ++q) {
-          T* h = history->slot(q) + k;
-          if constexpr (W > 1) {
-            if (count == W) {
-              xsimd::select(measure > S(0), S::load_unaligned(h), S(0)).store_unaligned(h);
-              continue;
-            }
-          }
-          for (std::size_t l = 0; l < count; ++l) h[l] = overlap_buf[l] > T(0) ? h[l] : T(0);
-        }
-      }
+    for (std::size_t l = 0; l < m; ++l) {
+      opaque(l);
+      const std::size_t i = pairs.first_at(k0 + l), j = pairs.second_at(k0 + l);
+      const T measure =
+          pair_contact_measure(particles.position(i) - particles.position(j),
+                               T(particles.radius(i)), T(particles.radius(j)));
+      touching[l] = measure > T(0);
     }
-    for (std::size_t l = 0; l < listed; ++l)
-      sel_first[l] = cf[sel_pair[l] - k0], sel_second[l] = cs[sel_pair[l] - k0];
-    for (std::size_t k = 0; k < listed; k += W) {
-      const std::size_t count = listed - k < W ? listed - k : W;
-      const auto lanes =
-          lanes_of<S, need, Gather>(particles, sel_first + k, sel_second + k, count);
+    for (std::size_t l = 0; l < m; ++l) {
+      sel[listed] = std::uint32_t(l);
+      listed += touching[l];
+    }
+    // Pass 1b: lane buffers of the listed contacts.
+    for (std::size_t l = 0; l < listed; ++l) {
+      opaque(l);
+      const std::size_t k = k0 + sel[l];
+      const std::uint32_t i = pairs.first_at(k), j = pairs.second_at(k);
+      buf.first[l] = i, buf.second[l] = j, buf.pair[l] = std::uint32_t(k);
+      const Vec3<T> d = particles.position(i) - particles.position(j);
+      buf.d[0][l] = d.x, buf.d[1][l] = d.y, buf.d[2][l] = d.z;
+      buf.ri[l] = particles.radius(i), buf.rj[l] = particles.radius(j);
+      if constexpr (need::velocity && !hardware) {
+        const Vec3<T> dv = particles.velocity(i) - particles.velocity(j);
+        buf.dv[0][l] = dv.x, buf.dv[1][l] = dv.y, buf.dv[2][l] = dv.z;
+      }
+      if constexpr (need::tangential && !hardware) {
+        const Vec3<T> wi = particles.angular_velocity(i), wj = particles.angular_velocity(j);
+        buf.wi[0][l] = wi.x, buf.wi[1][l] = wi.y, buf.wi[2][l] = wi.z;
+        buf.wj[0][l] = wj.x, buf.wj[1][l] = wj.y, buf.wj[2][l] = wj.z;
+      }
+      for (int q = 0; q < HS; ++q) buf.history[q][l] = history->slot(q)[k];
+    }
+    // The chunk's history is reset (contiguous stores); pass 2 writes the contacts' back.
+    for (int q = 0; q < HS; ++q) std::fill_n(history->slot(q) + k0, m, T(0));
+    const std::size_t padded = (listed + W - 1) / W * W;
+    for (std::size_t l = listed; l < padded; ++l) {
+      buf.first[l] = buf.first[0], buf.second[l] = buf.second[0], buf.pair[l] = buf.pair[0];
+      for (int q = 0; q < 3; ++q) {
+        buf.d[q][l] = T(0);
+        if constexpr (need::velocity) buf.dv[q][l] = T(0);
+        if constexpr (need::tangential) buf.wi[q][l] = buf.wj[q][l] = T(0);
+      }
+      buf.ri[l] = buf.rj[l] = T(0);
+      for (int q = 0; q < HS; ++q) buf.history[q][l] = T(0);
+    }
+    // Pass 2: the law, W listed contacts at a time.
+    for (std::size_t b = 0; b < padded; b += W) {
+      const std::size_t count = listed - b < W ? listed - b : W;
+      auto lanes = load_relative<S, need>(buf, b);
+      if constexpr (hardware)
+        gather_motion<S, need>(particles.soa(), buf.first + b, buf.second + b, lanes);
       typename Law::template History<S> h{};
-      if constexpr (Law::needs_history) h = hist::load(*history, sel_pair + k, count);
+      if constexpr (HS > 0) {
+        S s[HS];
+        for (int q = 0; q < HS; ++q) s[q] = lane_io<S>::load(buf.history[q] + b);
+        h = slots::from_slots(static_cast<const S*>(s));
+      }
       pair_block<S>(law, c, lanes, h, dt_lanes, out);
-      if constexpr (Law::needs_history) hist::store(*history, sel_pair + k, count, h);
-      emit(sel_first + k, sel_second + k, sel_pair + k, count, out);
+      if constexpr (HS > 0) {
+        S s[HS];
+        slots::to_slots(h, s);
+        for (int q = 0; q < HS; ++q) lane_io<S>::store(buf.history[q] + b, s[q]);
+      }
+      emit(buf.first + b, buf.second + b, buf.pair + b, count, out);
+    }
+    for (int q = 0; q < HS; ++q) {
+      T* dst = history->slot(q);
+      for (std::size_t l = 0; l < listed; ++l) dst[buf.pair[l]] = buf.history[q][l];
     }
   }
 }
@@ -712,6 +649,28 @@ struct RunAccumulator {
   }
 };
 
+/// Adds each pair's results to both particles directly, in pair order (no branch). On a list of
+/// contacts only, the runs of one first particle are short (about 3 in a dense packing), so
+/// the chains of read-modify-writes on it are short and overlap; a run-summing branch there
+/// mispredicts at most run ends (RunAccumulator, kept for accumulate_pair_forces' zero pairs).
+template <class Access>
+struct DirectAccumulator {
+  using T = typename Access::scalar_type;
+  Access& p;
+  PEENDEM_PAIR_INLINE void flush() {}
+  PEENDEM_PAIR_INLINE void add(std::size_t i, std::size_t j, const Vec3<T>& f) {
+    p.add_force(i, f);
+    p.add_force(j, -f);
+  }
+  PEENDEM_PAIR_INLINE void add(std::size_t i, std::size_t j, const Vec3<T>& f, const Vec3<T>& ti,
+                               const Vec3<T>& tj) {
+    p.add_force(i, f);
+    p.add_torque(i, ti);
+    p.add_force(j, -f);
+    p.add_torque(j, tj);
+  }
+};
+
 template <class T, class Law>
 void check_history(const PairHistory<T, typename Law::tangential_law>& history, std::size_t pairs) {
   if (history.size() != pairs)
@@ -747,7 +706,7 @@ void add_pair_forces(const Law& law, const ContactCoefficients<T>& coefficients,
   auto&& p = detail::access_of(particles);
   static_assert(std::is_same_v<typename std::remove_cvref_t<decltype(p)>::scalar_type, T>,
                 "the particles' scalar_type must be the coefficients' T");
-  detail::RunAccumulator<std::remove_cvref_t<decltype(p)>> acc{p};
+  detail::DirectAccumulator<std::remove_cvref_t<decltype(p)>> acc{p};
   detail::pair_loop<Lanes>(law, coefficients, p, pairs, &history, dt,
                            [&](const std::uint32_t* first, const std::uint32_t* second,
                                const std::uint32_t*, std::size_t count, const auto& out) {
