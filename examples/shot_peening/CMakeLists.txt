@@ -2,6 +2,8 @@ find_package(CLI11 REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 add_executable(shot_peening main.cpp)
+# examples/common: the scene options shared with peen_to_fem, the gnuplot helper.
+target_include_directories(shot_peening PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../common)
 target_link_libraries(shot_peening PRIVATE peendem::peendem peendem_project_options CLI11::CLI11
                                            tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)
 # The paper's scene, 2000 shots (about half a minute at most).
@@ -32,4 +34,18 @@ if(PEENDEM_BUILD_TESTS)
   add_test(NAME examples.shot_peening_no_shot_shot COMMAND shot_peening --shots 30 --no-shot-shot --json)
   set_tests_properties(examples.shot_peening_no_shot_shot PROPERTIES
     PASS_REGULAR_EXPRESSION "\"fraction_impacts_ge_90pct_vi\":1\\.0.*\"mean_impact_velocity_m_s\":100\\.0,.*\"shot_target_collisions\":30,")
+endif()
+# --out DIR --plots: coverage.csv, the coverage map and the gnuplot PNGs; the angle study script.
+if(PEENDEM_BUILD_TESTS)
+  add_test(NAME examples.shot_peening_plots
+           COMMAND ${CMAKE_COMMAND} -DPROGRAM=$<TARGET_FILE:shot_peening>
+                   -DOUT=${CMAKE_CURRENT_BINARY_DIR}/plots -P ${CMAKE_CURRENT_SOURCE_DIR}/plots_test.cmake)
+  add_test(NAME examples.shot_peening_plots_need_out COMMAND shot_peening --shots 5 --plots)
+  set_tests_properties(examples.shot_peening_plots_need_out PROPERTIES
+    PASS_REGULAR_EXPRESSION "plots: needs an output directory")
+  add_test(NAME examples.shot_peening_angle_study
+           COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/angle_study.sh $<TARGET_FILE:shot_peening>
+                   ${CMAKE_CURRENT_BINARY_DIR}/angle_study 100 45 90)
+  set_tests_properties(examples.shot_peening_angle_study PROPERTIES
+    PASS_REGULAR_EXPRESSION "angle_study: (wrote|gnuplot not found)")
 endif()

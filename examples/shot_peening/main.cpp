@@ -5,145 +5,36 @@
 //   shot_peening [scene.toml] [--velocity V] [--angle DEG] [--distance M] [--nozzle-diameter M]
 //                [--mass-flow KG_PER_MIN] [--restitution fixed|table|hardening] [--cor E]
 //                [--shot-shot-cor E] [--friction MU] [--shots N] [--dt-fraction F] [--seed S]
-//                [--no-shot-shot] [--out DIR] [--json]
+//                [--no-shot-shot] [--out DIR] [--plots] [--json]
 //
-// Precedence: embedded default scene < scene file < flags. TOML keys are the flags' names in
-// snake_case. Settings the paper leaves open, as chosen here (printed in every summary):
-// friction 0.3 (shot-target and shot-shot), no gravity, no drag, Hertz-Mindlin contacts with
-// exact-restitution damping (continuous-time map), target = the 30 mm cube with its top face
-// at z = 0 (faces, edges, corners), shots removed when they leave a box around face and nozzle
-// or sink below the top face by more than a shot diameter.
-#include <unistd.h>
-
+// The options, the scene and the settings the paper leaves open: examples/common/scene_options.hpp.
+// Coverage is measured on the nozzle's footprint on the top face (the ellipse's bounding
+// rectangle, clipped to the face), dents of the Hertz contact radius at each impact's peak force.
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <numbers>
 #include <optional>
 #include <sstream>
 #include <string>
-#include <toml++/toml.h>
+#include <vector>
 
-#include "peendem/contact/contact_law.hpp"
-#include "peendem/core/time_step.hpp"
-#include "peendem/emit/circular_nozzle.hpp"
+#include "gnuplot.hpp"
+#include "peendem/io/coverage.hpp"
 #include "peendem/observe/impact_log.hpp"
 #include "peendem/observe/speed_windows.hpp"
 #include "peendem/observe/statistics.hpp"
-#include "peendem/restitution/fixed.hpp"
-#include "peendem/restitution/hardening_curve.hpp"
-#include "peendem/restitution/impact_count_table.hpp"
-#include "peendem/scene/simulation.hpp"
-#include "peendem/spatial/cell_list.hpp"
-#include "peendem/spatial/no_pairs.hpp"
+#include "scene_options.hpp"
 
 namespace {
 
 using namespace peendem;
-using V3 = Eigen::Vector3d;
-
-/// The paper's scene (scene.md): the embedded default, parsed by the same code as a user file.
-constexpr const char* default_scene = R"(# shot_peening default: the paper's scene
-velocity = 100.0          # m/s
-angle = 90.0              # degrees, 90 = normal to the target
-distance = 0.020          # m, nozzle exit to target along the axis
-nozzle_diameter = 0.008   # m
-mass_flow = 9.25          # kg/min
-restitution = "fixed"     # fixed | table | hardening
-cor = 0.4                 # shot-target CoR for "fixed"
-shot_shot_cor = 0.5
-friction = 0.3            # not given by the paper; our choice
-shots = 10000
-dt_fraction = 0.2         # of the Rayleigh time step
-seed = 1
-no_shot_shot = false
-out = ""                  # directory for impacts.csv and summary.json; empty: none
-json = false
-)";
-
-struct Config {
-  double velocity = 0, angle = 0, distance = 0, nozzle_diameter = 0, mass_flow = 0;
-  std::string restitution;
-  double cor = 0, shot_shot_cor = 0, friction = 0, dt_fraction = 0;
-  std::int64_t shots = 0, seed = 0;
-  bool no_shot_shot = false, json = false;
-  std::string out;
-};
-
-struct config_error : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
-
-std::string type_name(const toml::node& node) {
-  std::ostringstream out;
-  out << node.type();
-  return out.str();
-}
-double number_of(const toml::node& node, const std::string& key) {
-  if (const auto v = node.value<double>(); v && (node.is_floating_point() || node.is_integer()))
-    return *v;
-  throw config_error(key + ": expected a number, got " + type_name(node));
-}
-std::int64_t integer_of(const toml::node& node, const std::string& key) {
-  if (node.is_integer()) return *node.value<std::int64_t>();
-  throw config_error(key + ": expected an integer, got " + type_name(node));
-}
-bool bool_of(const toml::node& node, const std::string& key) {
-  if (node.is_boolean()) return *node.value<bool>();
-  throw config_error(key + ": expected true or false, got " + type_name(node));
-}
-std::string string_of(const toml::node& node, const std::string& key) {
-  if (node.is_string()) return *node.value<std::string>();
-  throw config_error(key + ": expected a string, got " + type_name(node));
-}
-
-/// Applies a parsed TOML table to the config; unknown keys and wrong types name the key.
-void apply_toml(const toml::table& table, Config& c, const std::string& source) {
-  for (const auto& [key_view, node] : table) {
-    const std::string key(key_view.str());
-    if (key == "velocity") c.velocity = number_of(node, key);
-    else if (key == "angle") c.angle = number_of(node, key);
-    else if (key == "distance") c.distance = number_of(node, key);
-    else if (key == "nozzle_diameter") c.nozzle_diameter = number_of(node, key);
-    else if (key == "mass_flow") c.mass_flow = number_of(node, key);
-    else if (key == "restitution") c.restitution = string_of(node, key);
-    else if (key == "cor") c.cor = number_of(node, key);
-    else if (key == "shot_shot_cor") c.shot_shot_cor = number_of(node, key);
-    else if (key == "friction") c.friction = number_of(node, key);
-    else if (key == "shots") c.shots = integer_of(node, key);
-    else if (key == "dt_fraction") c.dt_fraction = number_of(node, key);
-    else if (key == "seed") c.seed = integer_of(node, key);
-    else if (key == "no_shot_shot") c.no_shot_shot = bool_of(node, key);
-    else if (key == "out") c.out = string_of(node, key);
-    else if (key == "json") c.json = bool_of(node, key);
-    else throw config_error(source + ": unknown key '" + key + "'");
-  }
-}
-
-/// Range checks; messages name the key (peendem::invalid_argument) or say the allowed values.
-void validate(const Config& c) {
-  const double diameter = 0.58e-3;
-  require_in("velocity", c.velocity, 0.0, bound::open, 1000.0, bound::closed);  // m/s
-  require_in("angle", c.angle, 0.0, bound::open, 90.0, bound::closed);          // degrees
-  require_in("distance", c.distance, diameter, bound::open, 1.0, bound::closed);  // m
-  require_in("nozzle_diameter", c.nozzle_diameter, diameter, bound::open, 0.1, bound::closed);
-  require_in("mass_flow", c.mass_flow, 0.0, bound::open, 1000.0, bound::closed);  // kg/min
-  if (c.restitution != "fixed" && c.restitution != "table" && c.restitution != "hardening")
-    throw config_error("restitution = \"" + c.restitution +
-                       "\" is not one of fixed, table, hardening");
-  require_restitution("cor", c.cor);
-  require_restitution("shot_shot_cor", c.shot_shot_cor);
-  require_in("friction", c.friction, 0.0, bound::closed, 10.0, bound::closed);
-  require_in("shots", c.shots, std::int64_t(1), bound::closed, std::int64_t(100000000),
-             bound::closed);
-  require_in("dt_fraction", c.dt_fraction, 0.0, bound::open, 1.0, bound::closed);
-  require_in("seed", c.seed, std::int64_t(0), bound::closed,
-             std::numeric_limits<std::int64_t>::max(), bound::closed);
-}
+using namespace peendem_examples;
 
 struct Results {
   std::size_t shots_emitted = 0, shot_target = 0, shot_shot = 0;
@@ -151,38 +42,66 @@ struct Results {
   double retained_fraction = 0, simulated_seconds = 0, wall_seconds = 0;
   std::uint64_t particle_steps = 0, steps = 0;
   std::optional<std::size_t> steady_state;
-  std::string csv;
+  std::string csv, coverage_csv, coverage_map_csv;
+  std::string coverage_plot_matrix;  ///< the map max-pooled to <= 300 pixels a side (gnuplot)
+  double plot_u_min = 0, plot_v_min = 0, plot_pixel = 0;
+  double final_coverage = 0;
+  std::vector<double> impact_speeds;  ///< v_imp in impact order (with --plots)
 };
 
+/// The coverage area: the bounding rectangle of the nozzle's footprint on the face (an ellipse
+/// of semi-axes r_n / sin(angle) along the travel direction x and r_n across), clipped to the face.
+struct Footprint {
+  double along, across, cell;
+};
+Footprint footprint(const Config& c) {
+  const double r = 0.5 * c.nozzle_diameter;
+  return {std::min(15e-3, r / std::sin(c.angle * std::numbers::pi / 180.0)), std::min(15e-3, r),
+          10e-6};  // cell ~1/10 of a dent radius at 100 m/s
+}
+CoverageMap<double> footprint_map(const Config& c) {
+  const Footprint f = footprint(c);
+  return CoverageMap<double>(-f.along, f.along, -f.across, f.across, f.cell);
+}
+
+/// The dent counts max-pooled over k x k cells, k such that no side exceeds 300 pixels (a
+/// full-resolution image of ~10^6 cells takes gnuplot tens of seconds), as a gnuplot matrix:
+/// one line per pixel row (v), blank-separated counts.
+std::string pooled_matrix(const CoverageMap<double>& map, std::size_t& k) {
+  k = std::max<std::size_t>(1, (std::max(map.cells_u(), map.cells_v()) + 299) / 300);
+  const std::size_t nu = (map.cells_u() + k - 1) / k, nv = (map.cells_v() + k - 1) / k;
+  std::vector<std::uint32_t> pooled(nu * nv, 0);
+  for (std::size_t j = 0; j < map.cells_v(); ++j)
+    for (std::size_t i = 0; i < map.cells_u(); ++i) {
+      std::uint32_t& p = pooled[(j / k) * nu + i / k];
+      p = std::max(p, map.counts()[j * map.cells_u() + i]);
+    }
+  std::ostringstream out;
+  for (std::size_t j = 0; j < nv; ++j)
+    for (std::size_t i = 0; i < nu; ++i) out << pooled[j * nu + i] << (i + 1 == nu ? '\n' : ' ');
+  return out.str();
+}
+
 template <class Restitution, class Pairs>
-Results run_scene(const Config& c, const SceneSettings<double>& settings,
-                  const CircularNozzleParameters<double>& nozzle, Restitution restitution,
-                  Pairs pairs) {
-  Simulation sim(settings, HertzMindlinExact{}, std::move(restitution), std::move(pairs),
-                 CircularNozzle<double>(nozzle), ImpactLog<double>{}, CollisionCounter{},
+Results run_scene(const Config& c, const Scene& scene, Restitution restitution, Pairs pairs,
+                  bool plots) {
+  Simulation sim(scene.settings, HertzMindlinExact{}, std::move(restitution), std::move(pairs),
+                 CircularNozzle<double>(scene.nozzle), ImpactLog<double>{}, CollisionCounter{},
                  EnergyDissipation<double>{}, ImpactSpeedStatistics<double>(c.velocity),
-                 ImpactSpeedWindows<double>(c.velocity));
-  const bool progress = isatty(STDERR_FILENO);
-  const auto start = std::chrono::steady_clock::now();
-  auto last_report = start;
-  sim.run({}, [&](const auto& s) {
-    if (!progress || s.steps() % 1024 != 0) return;
-    const auto now = std::chrono::steady_clock::now();
-    if (now - last_report < std::chrono::milliseconds(500)) return;
-    last_report = now;
-    const double wall = std::chrono::duration<double>(now - start).count();
-    const double done = double(s.shots_emitted()) / double(c.shots);
-    std::fprintf(stderr, "\r%zu/%lld shots, %zu impacts, %.0f shots/s, ~%.0f s left   ",
-                 s.shots_emitted(), static_cast<long long>(c.shots),
-                 s.template observer<CollisionCounter>().shot_target, s.shots_emitted() / wall,
-                 done > 0 ? wall * (1 - done) / done : 0.0);
+                 ImpactSpeedWindows<double>(c.velocity),
+                 CoverageHistory<double>(footprint_map(c), shot_target_pair(scene)));
+  TerminalProgress progress(c.shots, [](const auto& s) {
+    return s.template observer<CollisionCounter>().shot_target;
   });
-  if (progress) std::fprintf(stderr, "\r%80s\r", "");
+  const auto start = std::chrono::steady_clock::now();
+  sim.run({}, progress);
+  progress.finish();
   Results r;
   r.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   const auto& counts = sim.template observer<CollisionCounter>();
   const auto& energy = sim.template observer<EnergyDissipation<double>>();
   const auto& speeds = sim.template observer<ImpactSpeedStatistics<double>>();
+  const auto& coverage = sim.template observer<CoverageHistory<double>>();
   r.shots_emitted = sim.shots_emitted();
   r.shot_target = counts.shot_target;
   r.shot_shot = counts.shot_shot;
@@ -195,117 +114,127 @@ Results run_scene(const Config& c, const SceneSettings<double>& settings,
   r.simulated_seconds = sim.time();
   r.particle_steps = sim.particle_steps();
   r.steps = sim.steps();
+  r.final_coverage = coverage.map().covered_fraction();
   if (!c.out.empty()) {
-    std::ostringstream csv;
+    std::ostringstream csv, cov, map;
     sim.template observer<ImpactLog<double>>().write_csv(csv);
-    r.csv = csv.str();
+    coverage.write_csv(cov);
+    coverage.map().write_map_csv(map);
+    r.csv = csv.str(), r.coverage_csv = cov.str(), r.coverage_map_csv = map.str();
   }
+  if (plots) {
+    std::size_t k = 1;
+    r.coverage_plot_matrix = pooled_matrix(coverage.map(), k);
+    const Footprint f = footprint(c);
+    r.plot_u_min = -f.along, r.plot_v_min = -f.across, r.plot_pixel = double(k) * f.cell;
+  }
+  if (plots)
+    for (const auto& m : sim.template observer<ImpactLog<double>>().records())
+      r.impact_speeds.push_back(m.impact_speed);
   return r;
+}
+
+/// Histogram of v_imp / v_i in bins of 0.05 centred on 0, 0.05, ..., 1.2 (so v_imp = v_i sits
+/// mid-bin; the last bin takes everything above), as a probability density.
+std::vector<double> speed_histogram(const std::vector<double>& speeds, std::size_t first,
+                                    std::size_t last, double velocity) {
+  constexpr double width = 0.05;
+  std::vector<double> density(25, 0.0);
+  for (std::size_t i = first; i < last; ++i) {
+    const double x = speeds[i] / velocity;
+    const auto bin = static_cast<std::size_t>(std::max(0.0, x / width + 0.5));
+    density[std::min(bin, density.size() - 1)] += 1;
+  }
+  if (last > first)
+    for (double& d : density) d /= double(last - first) * width;
+  return density;
+}
+
+/// DIR/speed_windows.{csv,gp,png}, DIR/speed_histogram.{csv,gp,png},
+/// DIR/coverage_map.{gp,png} (from coverage_map_plot.txt), DIR/coverage.{gp,png}. Returns the
+/// PNGs made.
+std::vector<std::string> write_plots(const Config& c, const Results& r,
+                                     const std::filesystem::path& dir) {
+  const bool run = gnuplot_available();
+  std::vector<std::string> made;
+  const auto plot = [&](const std::string& name, const std::string& body) {
+    if (write_and_run_gnuplot(dir, name, gnuplot_png_terminal(name + ".png") + body, run))
+      made.push_back((dir / (name + ".png")).string());
+  };
+  const std::size_t n = r.impact_speeds.size();
+  const std::string angle = std::to_string(int(std::lround(c.angle)));
+  // Successive windows of equal impact count (up to 6, at least 50 impacts each).
+  const std::size_t windows = std::clamp<std::size_t>(n / 50, 1, 6);
+  {
+    std::ofstream out(dir / "speed_windows.csv");
+    out << "ratio";
+    for (std::size_t w = 0; w < windows; ++w)
+      out << ",impacts " << w * n / windows + 1 << "-" << (w + 1) * n / windows;
+    out << '\n';
+    std::vector<std::vector<double>> h;
+    for (std::size_t w = 0; w < windows; ++w)
+      h.push_back(speed_histogram(r.impact_speeds, w * n / windows, (w + 1) * n / windows, c.velocity));
+    for (std::size_t b = 0; b < 25; ++b) {
+      out << b * 0.05;
+      for (std::size_t w = 0; w < windows; ++w) out << ',' << h[w][b];
+      out << '\n';
+    }
+    std::ofstream all(dir / "speed_histogram.csv");
+    all << "ratio,density\n";
+    const auto whole = speed_histogram(r.impact_speeds, 0, n, c.velocity);
+    for (std::size_t b = 0; b < 25; ++b) all << b * 0.05 << ',' << whole[b] << '\n';
+    std::ofstream matrix(dir / "coverage_map_plot.txt");
+    matrix << r.coverage_plot_matrix;
+  }
+  const auto mm = [](double metres) { return std::to_string(metres * 1e3); };
+  plot("speed_windows",
+       "set title 'v_imp / v_i as impacts accumulate (" + std::to_string(n) + " impacts, angle " +
+           angle + " deg)'\nset xlabel 'v_imp / v_i'\nset ylabel 'probability density'\n"
+           "set key top left\nset xrange [-0.025:1.225]\nset style data linespoints\n"
+           "plot for [k=2:" + std::to_string(windows + 1) +
+           "] 'speed_windows.csv' using 1:k title columnheader(k) lw 2\n");
+  plot("speed_histogram",
+       "set title 'v_imp / v_i, angle of attack " + angle + " deg (" + std::to_string(n) +
+           " impacts; examples/shot_peening/angle_study.sh compares angles)'\n"
+           "set xlabel 'v_imp / v_i'\nset ylabel 'probability density'\nset xrange [-0.025:1.225]\n"
+           "set style fill solid 0.5 border -1\nset boxwidth 0.05\n"
+           "plot 'speed_histogram.csv' using 1:2 skip 1 with boxes notitle\n");
+  plot("coverage_map",
+       "set title sprintf('dents per point, coverage %.3f of the nozzle footprint', " +
+           std::to_string(r.final_coverage) + ")\nset xlabel 'x (mm)'\nset ylabel 'y (mm)'\n"
+           "set size ratio -1\nset autoscale fix\nset cblabel 'dents'\nset palette defined (0 'white', 1 '#9ecae1', "
+           "4 '#08519c', 8 'black')\n"
+           "set datafile separator whitespace\n"
+           "plot 'coverage_map_plot.txt' matrix using (" + mm(r.plot_u_min) + " + ($1 + 0.5) * " +
+           mm(r.plot_pixel) + "):(" + mm(r.plot_v_min) + " + ($2 + 0.5) * " + mm(r.plot_pixel) +
+           "):3 with image notitle\n");
+  plot("coverage",
+       "set title 'coverage of the nozzle footprint'\nset xlabel 'time (ms)'\n"
+       "set ylabel 'covered fraction'\nset yrange [0:1]\nset key bottom right\n"
+       "plot 'coverage.csv' using ($1*1e3):3 skip 1 with lines lw 2 title 'coverage'\n");
+  if (!run)
+    std::cerr << "shot_peening: gnuplot not found: wrote the .gp scripts and their data to "
+              << dir.string() << " but no PNGs (install gnuplot and run them there)\n";
+  return made;
 }
 
 int run(int argc, char** argv) {
   CLI::App app{"The paper's shot-peening scene (Murugaratnam & Utili) with peendem"};
-  std::string scene_file;
-  Config flags;
-  app.add_option("scene", scene_file, "TOML scene file (keys: the flags in snake_case)");
-  auto* o_velocity = app.add_option("--velocity", flags.velocity, "shot speed v_i (m/s)");
-  auto* o_angle = app.add_option("--angle", flags.angle, "angle of attack (deg, 90 = normal)");
-  auto* o_distance = app.add_option("--distance", flags.distance, "nozzle-target distance (m)");
-  auto* o_nozzle = app.add_option("--nozzle-diameter", flags.nozzle_diameter,
-                                  "nozzle inner diameter (m)");
-  auto* o_flow = app.add_option("--mass-flow", flags.mass_flow, "mass flow rate (kg/min)");
-  auto* o_rest = app.add_option("--restitution", flags.restitution,
-                                "shot-target CoR: fixed | table (paper Table 1 by impact count) "
-                                "| hardening (curve fitted to the table)");
-  auto* o_cor = app.add_option("--cor", flags.cor, "fixed shot-target CoR");
-  auto* o_sscor = app.add_option("--shot-shot-cor", flags.shot_shot_cor, "shot-shot CoR");
-  auto* o_friction = app.add_option("--friction", flags.friction, "Coulomb friction (both kinds)");
-  auto* o_shots = app.add_option("--shots", flags.shots, "shots to emit");
-  auto* o_dt = app.add_option("--dt-fraction", flags.dt_fraction, "time step / Rayleigh step");
-  auto* o_seed = app.add_option("--seed", flags.seed, "emission seed");
-  auto* o_noss = app.add_flag("--no-shot-shot", flags.no_shot_shot, "no shot-shot contacts");
-  auto* o_out = app.add_option("--out", flags.out, "write DIR/impacts.csv and DIR/summary.json");
-  auto* o_json = app.add_flag("--json", flags.json, "print one JSON object on stdout");
+  SceneFlags scene_flags(app, "write DIR/impacts.csv, DIR/summary.json, DIR/coverage.csv and "
+                              "DIR/coverage_map.csv");
+  bool plots = false;
+  app.add_flag("--plots", plots, "with --out: gnuplot PNGs (speed distributions, coverage map)");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   }
-
-  Config c;
-  apply_toml(toml::parse(std::string_view(default_scene), std::string_view("default scene")), c, "default scene");
-  if (!scene_file.empty()) {
-    toml::table table;
-    try {
-      table = toml::parse_file(scene_file);
-    } catch (const toml::parse_error& e) {
-      std::ostringstream where;
-      where << scene_file << ":" << e.source().begin.line << ": " << e.description();
-      throw config_error(where.str());
-    }
-    apply_toml(table, c, scene_file);
-  }
-  if (o_velocity->count()) c.velocity = flags.velocity;
-  if (o_angle->count()) c.angle = flags.angle;
-  if (o_distance->count()) c.distance = flags.distance;
-  if (o_nozzle->count()) c.nozzle_diameter = flags.nozzle_diameter;
-  if (o_flow->count()) c.mass_flow = flags.mass_flow;
-  if (o_rest->count()) c.restitution = flags.restitution;
-  if (o_cor->count()) c.cor = flags.cor;
-  if (o_sscor->count()) c.shot_shot_cor = flags.shot_shot_cor;
-  if (o_friction->count()) c.friction = flags.friction;
-  if (o_shots->count()) c.shots = flags.shots;
-  if (o_dt->count()) c.dt_fraction = flags.dt_fraction;
-  if (o_seed->count()) c.seed = flags.seed;
-  if (o_noss->count()) c.no_shot_shot = flags.no_shot_shot;
-  if (o_out->count()) c.out = flags.out;
-  if (o_json->count()) c.json = flags.json;
-  validate(c);
-
-  // The nozzle and the scene.
-  const auto steel = Material<double>::steel();
-  auto nozzle = paper_nozzle_parameters<double>(c.velocity, c.angle);
-  nozzle.inner_diameter = c.nozzle_diameter;
-  nozzle.distance = c.distance;
-  nozzle.mass_flow_rate = c.mass_flow / 60.0;
-  nozzle.seed = std::uint64_t(c.seed);
-  const CircularNozzle<double> probe(nozzle);  // validates; gives the exit point
-  const double radius = nozzle.shot_radius;
-  const double rayleigh = rayleigh_time_step(radius, steel);
-  constexpr double min_steps_per_contact = 4.0;
-
-  SceneSettings<double> settings;
-  settings.time_step = c.dt_fraction * rayleigh;
-  settings.target = Box<double>(V3(-15e-3, -15e-3, -30e-3), V3(15e-3, 15e-3, 0));  // 30 mm cube
-  settings.shot_target_friction = c.friction;
-  settings.shot_shot_friction = c.friction;
-  settings.shot_shot_restitution = c.shot_shot_cor;
-  settings.shot_limit = std::size_t(c.shots);
-  const double margin = 0.5 * c.nozzle_diameter + 2e-3;
-  const V3 exit = probe.exit_point();
-  settings.domain_lower = V3(std::min(-15e-3, exit.x() - margin), std::min(-15e-3, exit.y() - margin),
-                             -2 * radius);
-  settings.domain_upper = V3(std::max(15e-3, exit.x() + margin), std::max(15e-3, exit.y() + margin),
-                             exit.z() + margin);
-  // An explicit Hertz step needs (integrate/binary_impact.hpp: at least 4 steps per contact) enough steps per contact; the fastest contact is shot-shot
-  // head-on at 2 v_i (shorter than shot-target at v_i).
-  const auto shot_pair = sphere_sphere(steel, radius, probe.shot_mass(), steel, radius,
-                                       probe.shot_mass());
-  const double fastest = hertz_contact_duration(shot_pair, 2 * c.velocity);
-  if (settings.time_step * min_steps_per_contact > fastest)
-    throw config_error("dt_fraction = " + std::to_string(c.dt_fraction) +
-                       " gives fewer than 4 steps per contact at 2 v_i; allowed range (0, " +
-                       std::to_string(fastest / min_steps_per_contact / rayleigh) + "]");
-
-  Results r;
-  const double skin = 0.25 * radius;
-  const auto dispatch = [&](auto restitution) {
-    if (c.no_shot_shot) return run_scene(c, settings, nozzle, restitution, NoPairs{});
-    return run_scene(c, settings, nozzle, restitution, HashedCellList<double>(skin));
-  };
-  if (c.restitution == "fixed") r = dispatch(FixedRestitution<double>(c.cor));
-  else if (c.restitution == "table") r = dispatch(ImpactCountTable<double>{});
-  else r = dispatch(HardeningCurve<double>{});
+  const Config c = scene_flags.resolve();
+  if (plots && c.out.empty()) throw config_error("plots: needs an output directory (--out DIR)");
+  const Scene scene = build_scene(c);
+  const Results r = with_scene_policies(c, scene, [&](auto restitution, auto pairs) {
+    return run_scene(c, scene, std::move(restitution), std::move(pairs), plots);
+  });
 
   nlohmann::json j;
   j["shots_emitted"] = r.shots_emitted;
@@ -323,27 +252,7 @@ int run(int argc, char** argv) {
   j["particle_steps"] = r.particle_steps;
   j["steps"] = r.steps;
   j["wall_seconds"] = r.wall_seconds;
-  j["settings"] = {{"velocity", c.velocity},
-                   {"angle", c.angle},
-                   {"distance", c.distance},
-                   {"nozzle_diameter", c.nozzle_diameter},
-                   {"mass_flow", c.mass_flow},
-                   {"restitution", c.restitution},
-                   {"cor", c.cor},
-                   {"shot_shot_cor", c.shot_shot_cor},
-                   {"friction", c.friction},
-                   {"shots", c.shots},
-                   {"dt_fraction", c.dt_fraction},
-                   {"time_step_s", settings.time_step},
-                   {"seed", c.seed},
-                   {"no_shot_shot", c.no_shot_shot},
-                   {"gravity", false},
-                   {"contact_law", "Hertz-Mindlin, exact-restitution damping"},
-                   {"target", "30 mm cube, top face at z = 0 (geometry/walls.hpp Box: faces, edges, corners)"},
-                   {"domain_lower_m", {settings.domain_lower.x(), settings.domain_lower.y(),
-                                       settings.domain_lower.z()}},
-                   {"domain_upper_m", {settings.domain_upper.x(), settings.domain_upper.y(),
-                                       settings.domain_upper.z()}}};
+  j["settings"] = settings_json(c, scene);
   if (!c.out.empty()) {
     const std::filesystem::path dir(c.out);
     std::filesystem::create_directories(dir);
@@ -351,11 +260,20 @@ int run(int argc, char** argv) {
     csv << r.csv;
     std::ofstream summary(dir / "summary.json");
     summary << j.dump(2) << '\n';
-    if (!csv || !summary) throw config_error("out: could not write to " + dir.string());
+    std::ofstream coverage(dir / "coverage.csv");
+    coverage << r.coverage_csv;
+    std::ofstream map(dir / "coverage_map.csv");
+    map << r.coverage_map_csv;
+    if (!csv || !summary || !coverage || !map)
+      throw config_error("out: could not write to " + dir.string());
   }
+  if (plots)
+    for (const std::string& png : write_plots(c, r, std::filesystem::path(c.out)))
+      std::cerr << "shot_peening: wrote " << png << '\n';
   if (c.json) {
     std::cout << j.dump() << '\n';
   } else {
+    const auto& settings = scene.settings;
     std::cout << "shot_peening: v_i " << c.velocity << " m/s, angle " << c.angle
               << " deg, distance " << c.distance << " m, nozzle " << c.nozzle_diameter
               << " m, " << c.mass_flow << " kg/min, restitution " << c.restitution
@@ -386,11 +304,7 @@ int run(int argc, char** argv) {
 int main(int argc, char** argv) {
   try {
     return run(argc, argv);
-  } catch (const peendem::invalid_argument& e) {
-    std::cerr << "shot_peening: error: " << e.what() << '\n';
-  } catch (const config_error& e) {
-    std::cerr << "shot_peening: error: " << e.what() << '\n';
-  } catch (const std::exception& e) {
+  } catch (const std::exception& e) {  // peendem::invalid_argument, config_error, I/O
     std::cerr << "shot_peening: error: " << e.what() << '\n';
   }
   return 2;

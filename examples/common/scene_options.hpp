@@ -1,0 +1,341 @@
+// examples/common/scene_options.hpp: the shot-peening scene's options, shared by shot_peening
+// and peen_to_fem: the embedded default scene (TOML), the TOML keys and command-line flags, the
+// range checks, the scene (nozzle, 30 mm cube target, domain, time step) built from them, the
+// choice of restitution model and pair source, and the "settings" block of the JSON summary.
+// SI units except where a key says otherwise (mass_flow in kg/min, angle in degrees).
+//
+// Precedence: embedded default scene < program default overrides < scene file < flags. TOML
+// keys are the flags' names in snake_case. Settings the paper leaves open, as chosen here:
+// friction 0.3 (shot-target and shot-shot), no gravity, no drag, Hertz-Mindlin contacts with
+// exact-restitution damping (continuous-time map), target = the 30 mm cube with its top face
+// at z = 0 (faces, edges, corners), shots removed when they leave a box around face and nozzle
+// or sink below the top face by more than a shot diameter.
+#pragma once
+
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <chrono>
+#include <cstdint>
+#include <cstdio>
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <toml++/toml.h>
+
+#include "peendem/contact/contact_law.hpp"
+#include "peendem/core/error.hpp"
+#include "peendem/core/material.hpp"
+#include "peendem/core/time_step.hpp"
+#include "peendem/emit/circular_nozzle.hpp"
+#include "peendem/restitution/fixed.hpp"
+#include "peendem/restitution/hardening_curve.hpp"
+#include "peendem/restitution/impact_count_table.hpp"
+#include "peendem/scene/simulation.hpp"
+#include "peendem/spatial/cell_list.hpp"
+#include "peendem/spatial/no_pairs.hpp"
+
+namespace peendem_examples {
+
+/// The paper's scene (scene.md): the embedded default, parsed by the same code as a user file.
+inline constexpr const char* default_scene = R"(# shot_peening default: the paper's scene
+velocity = 100.0          # m/s
+angle = 90.0              # degrees, 90 = normal to the target
+distance = 0.020          # m, nozzle exit to target along the axis
+nozzle_diameter = 0.008   # m
+mass_flow = 9.25          # kg/min
+restitution = "fixed"     # fixed | table | hardening
+cor = 0.4                 # shot-target CoR for "fixed"
+shot_shot_cor = 0.5
+friction = 0.3            # not given by the paper; our choice
+shots = 10000
+dt_fraction = 0.2         # of the Rayleigh time step
+seed = 1
+no_shot_shot = false
+out = ""                  # output directory; empty: none
+json = false
+)";
+
+struct Config {
+  double velocity = 0, angle = 0, distance = 0, nozzle_diameter = 0, mass_flow = 0;
+  std::string restitution;
+  double cor = 0, shot_shot_cor = 0, friction = 0, dt_fraction = 0;
+  std::int64_t shots = 0, seed = 0;
+  bool no_shot_shot = false, json = false;
+  std::string out;
+};
+
+struct config_error : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+namespace detail {
+inline std::string type_name(const toml::node& node) {
+  std::ostringstream out;
+  out << node.type();
+  return out.str();
+}
+inline double number_of(const toml::node& node, const std::string& key) {
+  if (const auto v = node.value<double>(); v && (node.is_floating_point() || node.is_integer()))
+    return *v;
+  throw config_error(key + ": expected a number, got " + type_name(node));
+}
+inline std::int64_t integer_of(const toml::node& node, const std::string& key) {
+  if (node.is_integer()) return *node.value<std::int64_t>();
+  throw config_error(key + ": expected an integer, got " + type_name(node));
+}
+inline bool bool_of(const toml::node& node, const std::string& key) {
+  if (node.is_boolean()) return *node.value<bool>();
+  throw config_error(key + ": expected true or false, got " + type_name(node));
+}
+inline std::string string_of(const toml::node& node, const std::string& key) {
+  if (node.is_string()) return *node.value<std::string>();
+  throw config_error(key + ": expected a string, got " + type_name(node));
+}
+}  // namespace detail
+
+/// Applies a parsed TOML table to the config; unknown keys and wrong types name the key.
+inline void apply_toml(const toml::table& table, Config& c, const std::string& source) {
+  using namespace detail;
+  for (const auto& [key_view, node] : table) {
+    const std::string key(key_view.str());
+    if (key == "velocity") c.velocity = number_of(node, key);
+    else if (key == "angle") c.angle = number_of(node, key);
+    else if (key == "distance") c.distance = number_of(node, key);
+    else if (key == "nozzle_diameter") c.nozzle_diameter = number_of(node, key);
+    else if (key == "mass_flow") c.mass_flow = number_of(node, key);
+    else if (key == "restitution") c.restitution = string_of(node, key);
+    else if (key == "cor") c.cor = number_of(node, key);
+    else if (key == "shot_shot_cor") c.shot_shot_cor = number_of(node, key);
+    else if (key == "friction") c.friction = number_of(node, key);
+    else if (key == "shots") c.shots = integer_of(node, key);
+    else if (key == "dt_fraction") c.dt_fraction = number_of(node, key);
+    else if (key == "seed") c.seed = integer_of(node, key);
+    else if (key == "no_shot_shot") c.no_shot_shot = bool_of(node, key);
+    else if (key == "out") c.out = string_of(node, key);
+    else if (key == "json") c.json = bool_of(node, key);
+    else throw config_error(source + ": unknown key '" + key + "'");
+  }
+}
+
+/// Range checks; messages name the key (peendem::invalid_argument) or say the allowed values.
+inline void validate(const Config& c) {
+  using namespace peendem;
+  const double diameter = 0.58e-3;
+  require_in("velocity", c.velocity, 0.0, bound::open, 1000.0, bound::closed);  // m/s
+  require_in("angle", c.angle, 0.0, bound::open, 90.0, bound::closed);          // degrees
+  require_in("distance", c.distance, diameter, bound::open, 1.0, bound::closed);  // m
+  require_in("nozzle_diameter", c.nozzle_diameter, diameter, bound::open, 0.1, bound::closed);
+  require_in("mass_flow", c.mass_flow, 0.0, bound::open, 1000.0, bound::closed);  // kg/min
+  if (c.restitution != "fixed" && c.restitution != "table" && c.restitution != "hardening")
+    throw config_error("restitution = \"" + c.restitution +
+                       "\" is not one of fixed, table, hardening");
+  require_restitution("cor", c.cor);
+  require_restitution("shot_shot_cor", c.shot_shot_cor);
+  require_in("friction", c.friction, 0.0, bound::closed, 10.0, bound::closed);
+  require_in("shots", c.shots, std::int64_t(1), bound::closed, std::int64_t(100000000),
+             bound::closed);
+  require_in("dt_fraction", c.dt_fraction, 0.0, bound::open, 1.0, bound::closed);
+  require_in("seed", c.seed, std::int64_t(0), bound::closed,
+             std::numeric_limits<std::int64_t>::max(), bound::closed);
+}
+
+/// The scene flags on a CLI11 app, and the config they resolve to.
+class SceneFlags {
+public:
+  /// Registers the positional scene file and every scene flag; `out_help` describes --out.
+  SceneFlags(CLI::App& app, const std::string& out_help) {
+    app.add_option("scene", scene_file_, "TOML scene file (keys: the flags in snake_case)");
+    Config& f = flags_;
+    add(app.add_option("--velocity", f.velocity, "shot speed v_i (m/s)"), [](Config& c, const Config& f) { c.velocity = f.velocity; });
+    add(app.add_option("--angle", f.angle, "angle of attack (deg, 90 = normal)"), [](Config& c, const Config& f) { c.angle = f.angle; });
+    add(app.add_option("--distance", f.distance, "nozzle-target distance (m)"), [](Config& c, const Config& f) { c.distance = f.distance; });
+    add(app.add_option("--nozzle-diameter", f.nozzle_diameter, "nozzle inner diameter (m)"),
+        [](Config& c, const Config& f) { c.nozzle_diameter = f.nozzle_diameter; });
+    add(app.add_option("--mass-flow", f.mass_flow, "mass flow rate (kg/min)"), [](Config& c, const Config& f) { c.mass_flow = f.mass_flow; });
+    add(app.add_option("--restitution", f.restitution,
+                       "shot-target CoR: fixed | table (paper Table 1 by impact count) "
+                       "| hardening (curve fitted to the table)"),
+        [](Config& c, const Config& f) { c.restitution = f.restitution; });
+    add(app.add_option("--cor", f.cor, "fixed shot-target CoR"), [](Config& c, const Config& f) { c.cor = f.cor; });
+    add(app.add_option("--shot-shot-cor", f.shot_shot_cor, "shot-shot CoR"),
+        [](Config& c, const Config& f) { c.shot_shot_cor = f.shot_shot_cor; });
+    add(app.add_option("--friction", f.friction, "Coulomb friction (both kinds)"), [](Config& c, const Config& f) { c.friction = f.friction; });
+    add(app.add_option("--shots", f.shots, "shots to emit"), [](Config& c, const Config& f) { c.shots = f.shots; });
+    add(app.add_option("--dt-fraction", f.dt_fraction, "time step / Rayleigh step"),
+        [](Config& c, const Config& f) { c.dt_fraction = f.dt_fraction; });
+    add(app.add_option("--seed", f.seed, "emission seed"), [](Config& c, const Config& f) { c.seed = f.seed; });
+    add(app.add_flag("--no-shot-shot", f.no_shot_shot, "no shot-shot contacts"),
+        [](Config& c, const Config& f) { c.no_shot_shot = f.no_shot_shot; });
+    add(app.add_option("--out", f.out, out_help), [](Config& c, const Config& f) { c.out = f.out; });
+    add(app.add_flag("--json", f.json, "print one JSON object on stdout"), [](Config& c, const Config& f) { c.json = f.json; });
+  }
+
+  /// Default scene, then `program_defaults` (TOML text, may be empty), then the scene file,
+  /// then the flags given; validated.
+  [[nodiscard]] Config resolve(const std::string& program_defaults = "") const {
+    Config c;
+    apply_toml(toml::parse(std::string_view(default_scene), std::string_view("default scene")),
+               c, "default scene");
+    if (!program_defaults.empty())
+      apply_toml(toml::parse(std::string_view(program_defaults), std::string_view("program defaults")),
+                 c, "program defaults");
+    if (!scene_file_.empty()) {
+      toml::table table;
+      try {
+        table = toml::parse_file(scene_file_);
+      } catch (const toml::parse_error& e) {
+        std::ostringstream where;
+        where << scene_file_ << ":" << e.source().begin.line << ": " << e.description();
+        throw config_error(where.str());
+      }
+      apply_toml(table, c, scene_file_);
+    }
+    for (const auto& [option, copy] : given_)
+      if (option->count()) copy(c, flags_);
+    validate(c);
+    return c;
+  }
+
+private:
+  using Copy = void (*)(Config&, const Config&);
+  void add(CLI::Option* option, Copy copy) { given_.push_back({option, copy}); }
+
+  std::string scene_file_;
+  Config flags_;
+  std::vector<std::pair<CLI::Option*, Copy>> given_;
+};
+
+/// The scene a config describes: the nozzle (aimed at the origin, shots travelling along +x
+/// when oblique) and the settings (the 30 mm cube, top face z = 0, domain, time step).
+struct Scene {
+  peendem::SceneSettings<double> settings;
+  peendem::CircularNozzleParameters<double> nozzle;
+  double shot_radius = 0, shot_mass = 0;
+};
+
+inline Scene build_scene(const Config& c) {
+  using namespace peendem;
+  using V3 = Eigen::Vector3d;
+  const auto steel = Material<double>::steel();
+  Scene scene;
+  auto& nozzle = scene.nozzle;
+  nozzle = paper_nozzle_parameters<double>(c.velocity, c.angle);
+  nozzle.inner_diameter = c.nozzle_diameter;
+  nozzle.distance = c.distance;
+  nozzle.mass_flow_rate = c.mass_flow / 60.0;
+  nozzle.seed = std::uint64_t(c.seed);
+  const CircularNozzle<double> probe(nozzle);  // validates; gives the exit point
+  const double radius = nozzle.shot_radius;
+  scene.shot_radius = radius;
+  scene.shot_mass = probe.shot_mass();
+  const double rayleigh = rayleigh_time_step(radius, steel);
+  constexpr double min_steps_per_contact = 4.0;
+
+  SceneSettings<double>& settings = scene.settings;
+  settings.time_step = c.dt_fraction * rayleigh;
+  settings.target = Box<double>(V3(-15e-3, -15e-3, -30e-3), V3(15e-3, 15e-3, 0));  // 30 mm cube
+  settings.shot_target_friction = c.friction;
+  settings.shot_shot_friction = c.friction;
+  settings.shot_shot_restitution = c.shot_shot_cor;
+  settings.shot_limit = std::size_t(c.shots);
+  const double margin = 0.5 * c.nozzle_diameter + 2e-3;
+  const V3 exit = probe.exit_point();
+  settings.domain_lower = V3(std::min(-15e-3, exit.x() - margin), std::min(-15e-3, exit.y() - margin),
+                             -2 * radius);
+  settings.domain_upper = V3(std::max(15e-3, exit.x() + margin), std::max(15e-3, exit.y() + margin),
+                             exit.z() + margin);
+  // An explicit Hertz step needs enough steps per contact (integrate/binary_impact.hpp: at
+  // least 4); the fastest contact is shot-shot head-on at 2 v_i (shorter than shot-target at v_i).
+  const auto shot_pair = sphere_sphere(steel, radius, probe.shot_mass(), steel, radius,
+                                       probe.shot_mass());
+  const double fastest = hertz_contact_duration(shot_pair, 2 * c.velocity);
+  if (settings.time_step * min_steps_per_contact > fastest)
+    throw config_error("dt_fraction = " + std::to_string(c.dt_fraction) +
+                       " gives fewer than 4 steps per contact at 2 v_i; allowed range (0, " +
+                       std::to_string(fastest / min_steps_per_contact / rayleigh) + "]");
+  return scene;
+}
+
+/// The shot-target pair (Hertz contact radius of a dent): a shot on the flat steel target.
+inline peendem::PairProperties<double> shot_target_pair(const Scene& scene) {
+  using peendem::Material;
+  const auto steel = Material<double>::steel();
+  return peendem::sphere_wall(steel, scene.shot_radius, scene.shot_mass, steel);
+}
+
+/// Calls f(restitution, pairs) with the restitution model and pair source the config names.
+template <class F>
+decltype(auto) with_scene_policies(const Config& c, const Scene& scene, F&& f) {
+  using namespace peendem;
+  const double skin = 0.25 * scene.shot_radius;
+  const auto dispatch = [&](auto restitution) {
+    if (c.no_shot_shot) return f(restitution, NoPairs{});
+    return f(restitution, HashedCellList<double>(skin));
+  };
+  if (c.restitution == "fixed") return dispatch(FixedRestitution<double>(c.cor));
+  if (c.restitution == "table") return dispatch(ImpactCountTable<double>{});
+  return dispatch(HardeningCurve<double>{});
+}
+
+/// The "settings" block of the JSON summary.
+inline nlohmann::json settings_json(const Config& c, const Scene& scene) {
+  const auto& s = scene.settings;
+  return {{"velocity", c.velocity},
+          {"angle", c.angle},
+          {"distance", c.distance},
+          {"nozzle_diameter", c.nozzle_diameter},
+          {"mass_flow", c.mass_flow},
+          {"restitution", c.restitution},
+          {"cor", c.cor},
+          {"shot_shot_cor", c.shot_shot_cor},
+          {"friction", c.friction},
+          {"shots", c.shots},
+          {"dt_fraction", c.dt_fraction},
+          {"time_step_s", s.time_step},
+          {"seed", c.seed},
+          {"no_shot_shot", c.no_shot_shot},
+          {"gravity", false},
+          {"contact_law", "Hertz-Mindlin, exact-restitution damping"},
+          {"target", "30 mm cube, top face at z = 0 (geometry/walls.hpp Box: faces, edges, corners)"},
+          {"domain_lower_m", {s.domain_lower.x(), s.domain_lower.y(), s.domain_lower.z()}},
+          {"domain_upper_m", {s.domain_upper.x(), s.domain_upper.y(), s.domain_upper.z()}}};
+}
+
+/// A step callback printing "\r..." progress to stderr when it is a terminal, at most twice a
+/// second; `impacts(sim)` gives the shot-target impacts so far.
+template <class ImpactCount>
+class TerminalProgress {
+public:
+  TerminalProgress(std::int64_t shots, ImpactCount impacts)
+      : shots_(shots), impacts_(impacts), enabled_(isatty(STDERR_FILENO)),
+        start_(std::chrono::steady_clock::now()), last_(start_) {}
+
+  template <class Sim>
+  void operator()(const Sim& s) {
+    if (!enabled_ || s.steps() % 1024 != 0) return;
+    const auto now = std::chrono::steady_clock::now();
+    if (now - last_ < std::chrono::milliseconds(500)) return;
+    last_ = now;
+    const double wall = std::chrono::duration<double>(now - start_).count();
+    const double done = double(s.shots_emitted()) / double(shots_);
+    std::fprintf(stderr, "\r%zu/%lld shots, %zu impacts, %.0f shots/s, ~%.0f s left   ",
+                 s.shots_emitted(), static_cast<long long>(shots_), std::size_t(impacts_(s)),
+                 s.shots_emitted() / wall, done > 0 ? wall * (1 - done) / done : 0.0);
+  }
+  /// Clears the progress line.
+  void finish() const {
+    if (enabled_) std::fprintf(stderr, "\r%80s\r", "");
+  }
+
+private:
+  std::int64_t shots_;
+  ImpactCount impacts_;
+  bool enabled_;
+  std::chrono::steady_clock::time_point start_, last_;
+};
+
+}  // namespace peendem_examples
