@@ -9,7 +9,9 @@
 //     |F_simd - F_scalar|_inf <= B c eps |F_scalar|_inf   (same for torques and history springs)
 // with B = 4 for normal-only laws and B = 64 for Mindlin over 4 steps of history (its tangential
 // velocity v - (v.n) n cancels too, and the Coulomb switch amplifies). Measured worst cases:
-// normal-only 2.3, Mindlin 48 (float, linear + Mindlin); printed as "max scaled ulp".
+// normal-only 2.2 (float, Tsuji), Mindlin 5.5; printed as "max scaled ulp". Both paths share
+// the scalar contact test and the scalar loads of relative position and velocity, so the only
+// source of difference is the compiler's FMA contraction inside the law.
 #include <doctest/doctest.h>
 
 #include <Eigen/Geometry>
@@ -366,6 +368,25 @@ TEST_CASE_TEMPLATE("edge cases: gap, exact touch, huge overlap, rest, coincident
     CHECK(out.force[0][5] == T(0));
     // Huge overlap (delta = 0.999), i below j: finite and repulsive, along -z on i.
     CHECK(out.force[2][2] < T(0));
+  }
+}
+
+TEST_CASE_TEMPLATE("hardware gathers (gather_mode::hardware) give the scalar-load results", C,
+                   PAIR_LOOP_CASES) {
+  using T = typename C::T;
+  using Law = typename C::Law;
+  using Gathered = simd_lanes<xsimd::default_arch, gather_mode::hardware>;
+  auto s = random_scene<T>(100, 5);
+  pair_history_t<Law, T> h1(s.first.size()), h2(s.first.size());
+  for (int step = 0; step < 3; ++step) {
+    const auto a = forces_of<Law, T, scalar_lanes>(s, h1, T(1e-7));
+    const auto b = forces_of<Law, T, Gathered>(s, h2, T(1e-7));
+    const auto cond = overlap_condition(s);
+    CHECK(ulp_of_triples(b.force, a.force, cond) <= ulp_bound<Law>);
+    CHECK(ulp_of_triples(b.torque_first, a.torque_first, cond) <= ulp_bound<Law>);
+    CHECK(ulp_of_triples(b.torque_second, a.torque_second, cond) <= ulp_bound<Law>);
+    for (std::size_t p = 0; p < s.store.size(); ++p)
+      s.store.position.set(p, s.store.position[p] + T(2e-6) * s.store.velocity[p]);
   }
 }
 
