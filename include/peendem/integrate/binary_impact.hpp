@@ -83,7 +83,11 @@ struct ImpactSetup {
   double normal_restitution = 1;
   double tangential_restitution = 1;
   double friction = 0;
-  Eigen::Matrix<T, 3, 1> wall_normal = Eigen::Matrix<T, 3, 1>::UnitZ();  ///< wall through origin
+  Eigen::Matrix<T, 3, 1> wall_normal = Eigen::Matrix<T, 3, 1>::UnitZ();  ///< unit
+  Eigen::Matrix<T, 3, 1> wall_point = Eigen::Matrix<T, 3, 1>::Zero();    ///< a point of the wall
+  /// Uniform acceleration (m/s^2) on the bodies during the contact; it breaks the exact scaling
+  /// of the resolved contact by g t_c / v (~1e-7 for shot peening), nothing more.
+  Eigen::Matrix<T, 3, 1> gravity = Eigen::Matrix<T, 3, 1>::Zero();
 };
 
 template <class T = double>
@@ -99,6 +103,15 @@ struct ImpactResult {
   double kinetic_energy_in = 0, kinetic_energy_out = 0;  ///< J (both bodies)
   Vector3 rebound_velocity = Vector3::Zero();
   Vector3 rebound_angular_velocity = Vector3::Zero();
+  Body<T> shot_after;            ///< the shot at `elapsed` after the touch (contact over)
+  std::optional<Body<T>> other_after;
+  double elapsed = 0;            ///< time from the touch to the state above (whole steps), s
+};
+
+/// No sampling of the state during a contact.
+struct NoSamples {
+  template <class B>
+  void operator()(const B&, const std::optional<B>&) const noexcept {}
 };
 
 namespace detail {
@@ -124,7 +137,7 @@ public:
   void geometry(T& overlap, Vector3& n, T& arm_a, T& arm_b) const {
     if (wall()) {
       n = s_.wall_normal;
-      overlap = a_.radius - a_.position.dot(n);
+      overlap = a_.radius - (a_.position - s_.wall_point).dot(n);
       arm_a = a_.radius - overlap / 2;  // the contact plane halves the overlap, as between spheres
       arm_b = 0;
     } else {
@@ -159,10 +172,10 @@ public:
 
 private:
   void kick(T h) {
-    a_.velocity += h / a_.mass * fa_;
+    a_.velocity += h / a_.mass * fa_ + h * s_.gravity;
     a_.angular_velocity += h * a_.inverse_inertia * ta_;
     if (!wall()) {
-      b_.velocity -= h / b_.mass * fa_;
+      b_.velocity += -(h / b_.mass) * fa_ + h * s_.gravity;
       b_.angular_velocity += h * b_.inverse_inertia * tb_;
     }
   }
@@ -209,8 +222,23 @@ inline double parabolic_peak(double ym, double y0, double yp) {
 
 /// Integrates one impact. The setup's bodies are placed at the touch: the shot's surface (or the
 /// two spheres' surfaces) just touching, velocities pointing into the contact.
+/// `on_sample(shot, other)` is called with the bodies' state at times first_sample,
+/// first_sample + sample_interval, ... after the touch, for as long as the contact lasts
+/// (a host solver uses it to know the bodies at its own step boundaries); the samples are taken
+/// on copies and do not disturb the contact's own steps.
+template <class T, class Law, class Stepping, class OnSample = NoSamples>
+ImpactResult<T> simulate_impact(const Law& law, const ImpactSetup<T>& setup, Stepping stepping,
+                                double first_sample, double sample_interval, OnSample&& on_sample);
+
 template <class T, class Law, class Stepping>
 ImpactResult<T> simulate_impact(const Law& law, const ImpactSetup<T>& setup, Stepping stepping) {
+  return simulate_impact(law, setup, stepping, std::numeric_limits<double>::infinity(), 1.0,
+                         NoSamples{});
+}
+
+template <class T, class Law, class Stepping, class OnSample>
+ImpactResult<T> simulate_impact(const Law& law, const ImpactSetup<T>& setup, Stepping stepping,
+                                double first_sample, double sample_interval, OnSample&& on_sample) {
   using Vector3 = Eigen::Matrix<T, 3, 1>;
   constexpr bool resolved = std::is_same_v<Stepping, ResolvedContact>;
 
@@ -259,7 +287,16 @@ ImpactResult<T> simulate_impact(const Law& law, const ImpactSetup<T>& setup, Ste
   const long max_steps = 100000L + long(100 * elastic_duration / h);
   long k = 0;
   bool in_contact = false;
+  double next_sample = first_sample;
   for (; k < max_steps; ++k) {
+    // Samples that fall inside this step: a copy advanced by the fraction of the step.
+    while (next_sample < (k + 1) * double(h) - double(lead)) {
+      auto copy = pair;
+      const double into_step = next_sample - (k * double(h) - double(lead));
+      if (into_step > 0) copy.step(T(into_step));
+      on_sample(copy.a(), copy.wall() ? std::optional<Body<T>>{} : std::optional<Body<T>>(copy.b()));
+      next_sample += sample_interval;
+    }
     const auto s = pair.step(h);
     if (!std::isfinite(s.overlap) || !std::isfinite(s.normal_force))
       throw simulation_error("impact: non-finite overlap or force at contact step " +
@@ -311,6 +348,9 @@ ImpactResult<T> simulate_impact(const Law& law, const ImpactSetup<T>& setup, Ste
   r.rebound_velocity = pair.a().velocity;
   r.rebound_angular_velocity = pair.a().angular_velocity;
   r.kinetic_energy_out = pair.a().kinetic_energy() + (pair.wall() ? 0 : pair.b().kinetic_energy());
+  r.shot_after = pair.a();
+  if (!pair.wall()) r.other_after = pair.b();
+  r.elapsed = (k + 1) * double(h) - double(lead);
   return r;
 }
 

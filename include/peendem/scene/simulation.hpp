@@ -57,6 +57,7 @@
 #include "peendem/core/particles.hpp"
 #include "peendem/emit/emitter.hpp"
 #include "peendem/geometry/walls.hpp"
+#include "peendem/integrate/binary_impact.hpp"
 #include "peendem/observe/events.hpp"
 #include "peendem/restitution/impact_info.hpp"
 #include "peendem/restitution/spot_counter.hpp"
@@ -85,6 +86,13 @@ struct SceneSettings {
   Vector3 domain_upper = Vector3::Constant(infinity);
   T influence_radius = T(0.58e-3);        ///< spot counter's region of influence (m)
   std::size_t shot_limit = std::numeric_limits<std::size_t>::max();  ///< shots beyond are dropped
+  /// Resolved shot-target contacts: a shot that will touch a face of the target within the
+  /// next step, with no other shot in reach for the contact's duration, has its whole contact
+  /// integrated from the exact touch with at least this many steps per elastic contact
+  /// duration (integrate/binary_impact.hpp, ResolvedContact), so the delivered CoR is the
+  /// prescribed one at any dt. The scene then holds the shot on that trajectory at its own
+  /// step boundaries. 0: every contact is sampled by dt (as EDEM and LIGGGHTS do).
+  int resolved_steps_per_contact = 64;
 };
 
 /// Kinetic-energy ledger of the scene (J); see the header comment.
@@ -231,12 +239,15 @@ public:
     drift(dt);
     ++steps_;
     time_ = start_time_ + T(steps_) * dt;  // no drift of the clock over long runs
+    follow_resolved_contacts();
     emit();
     remove_outside();
     pairs_.update(store_);
     evaluate_forces();
     end_episodes();
     kick(dt / 2);
+    if (settings_.resolved_steps_per_contact > 0)
+      std::visit([&](const auto& wall) { resolve_new_target_contacts(wall); }, settings_.target);
     particle_steps_ += store_.size();
   }
 
@@ -269,6 +280,10 @@ public:
   [[nodiscard]] std::size_t shots_removed() const noexcept { return shots_removed_; }
   /// Shot-target contact episodes that have ended.
   [[nodiscard]] std::size_t target_impacts() const noexcept { return target_impacts_; }
+  /// Of those, the ones integrated as resolved contacts.
+  [[nodiscard]] std::size_t resolved_target_impacts() const noexcept { return resolved_impacts_; }
+  /// Resolved contacts handed back to dt-sampling because another shot came into reach.
+  [[nodiscard]] std::size_t aborted_resolved_contacts() const noexcept { return aborted_resolved_; }
   [[nodiscard]] const SceneSettings<T>& settings() const noexcept { return settings_; }
   [[nodiscard]] const ParticleStore<T>& particles() const noexcept { return store_; }
   /// Mutable access for users who drive the scene; changing positions is their responsibility.
@@ -289,7 +304,9 @@ public:
   }
   [[nodiscard]] const EnergyLedger<T>& energy() const noexcept { return energy_; }
   /// Contact episodes open now.
-  [[nodiscard]] std::size_t open_target_contacts() const noexcept { return target_.size(); }
+  [[nodiscard]] std::size_t open_target_contacts() const noexcept {
+    return target_.size() + resolved_.size();
+  }
   [[nodiscard]] std::size_t open_shot_contacts() const noexcept {
     if constexpr (has_shot_shot) return shot_.size();
     else return 0;
@@ -379,6 +396,7 @@ private:
       if (inside) continue;
       energy_.removed += kinetic_energy_of(i);
       ++shots_removed_;
+      resolved_.erase(store_.id(i));  // (a shot on a resolved contact is at the target)
       store_.remove_at(i);  // an open contact of this shot ends at this step's evaluation
     }
   }
@@ -393,6 +411,8 @@ private:
     if (has_gravity_)
       for (std::size_t i = 0; i < n; ++i) store_.force.set(i, store_.mass(i) * settings_.gravity);
 
+    if constexpr (has_shot_shot)
+      if (!resolved_.empty()) abort_crowded_resolved_contacts();
     std::visit([&](const auto& wall) { target_contacts(wall); }, settings_.target);
 
     if constexpr (has_shot_shot) {
@@ -440,10 +460,14 @@ private:
   void target_contacts(const Wall& wall) {
     const std::size_t n = store_.size();
     const T dt = settings_.time_step;
+    const bool keep = settings_.resolved_steps_per_contact > 0;
+    if (keep) wall_contacts_.resize(n);
     for (std::size_t i = 0; i < n; ++i) {
       const T radius = store_.radius(i);
       const WallContact<T> contact = wall.contact(Vector3(store_.position[i]), radius);
+      if (keep) wall_contacts_[i] = contact;  // positions do not change before the next drift
       if (!contact.touching()) continue;
+      if (!resolved_.empty() && resolved_.count(store_.id(i))) continue;  // on its trajectory
       const Vector3& normal = contact.normal;
       const T arm = radius - contact.overlap / 2;
       const Vector3 w = store_.angular_velocity[i];
@@ -470,9 +494,24 @@ private:
 
   void start_target_episode(TargetEpisode& e, std::size_t i, const Vector3& v,
                             const WallContact<T>& contact) {
-    TargetImpact<T>& r = e.extra.impact;
+    e.extra.impact = describe_impact(i, v, contact, time_);
+    const TargetImpact<T>& r = e.extra.impact;
+    e.coefficients = law_.coefficients(target_pair(i), double(r.normal_restitution),
+                                       double(r.tangential_restitution),
+                                       double(settings_.shot_target_friction), 0);
+  }
+
+  PairProperties<T> target_pair(std::size_t i) const {
+    return sphere_wall(settings_.shot_material, store_.radius(i), store_.mass(i),
+                       settings_.target_material);
+  }
+
+  /// The impact as it starts: kinematics, spot count (recorded now) and the CoR it gets.
+  TargetImpact<T> describe_impact(std::size_t i, const Vector3& v, const WallContact<T>& contact,
+                                  T time) {
+    TargetImpact<T> r;
     r.shot_id = store_.id(i);
-    r.time = time_;
+    r.time = time;
     r.point = contact.point;
     r.velocity = v;
     r.impact_speed = v.norm();
@@ -490,11 +529,187 @@ private:
     r.spot_count = info.spot_count;
     r.normal_restitution = restitution_.normal(info);
     r.tangential_restitution = restitution_.tangential(info);
-    const PairProperties<T> p =
-        sphere_wall(settings_.shot_material, store_.radius(i), store_.mass(i), settings_.target_material);
-    e.coefficients = law_.coefficients(p, double(r.normal_restitution),
-                                       double(r.tangential_restitution),
-                                       double(settings_.shot_target_friction), 0);
+    return r;
+  }
+
+  // ---- resolved shot-target contacts -------------------------------------------------------
+
+  /// A shot on a resolved contact's trajectory: its state at the coming step boundaries.
+  struct ResolvedContactState {
+    TargetImpact<T> impact;          ///< complete record, sent when the shot is released
+    std::vector<Body<T>> samples;    ///< state at the boundaries while the contact lasts
+    std::size_t next = 0;
+    Body<T> after;                   ///< state at after_time, the contact over
+    T after_time = T(0);
+    T work = T(0);                   ///< kinetic energy booked so far (J)
+  };
+
+  static Body<T> body_from(const ParticleStore<T>& s, std::size_t i) {
+    Body<T> b;
+    b.position = s.position[i];
+    b.velocity = s.velocity[i];
+    b.angular_velocity = s.angular_velocity[i];
+    b.radius = s.radius(i);
+    b.mass = s.mass(i);
+    b.inverse_inertia = s.inverse_inertia(i);
+    return b;
+  }
+
+  /// Puts a shot on its trajectory (or, once the contact is over, ballistically after it),
+  /// books the kinetic-energy change as shot-target work, and releases finished contacts.
+  void follow_resolved_contacts() {
+    if (resolved_.empty()) return;
+    released_.clear();
+    for (auto& [id, c] : resolved_) {
+      const std::size_t i = store_.index_of(id);
+      if (i >= store_.size()) continue;
+      Body<T> b;
+      if (c.next < c.samples.size()) {
+        b = c.samples[c.next++];
+      } else {
+        const T t = time_ - c.after_time;
+        b = c.after;
+        b.position += t * c.after.velocity + (T(0.5) * t * t) * settings_.gravity;
+        b.velocity += t * settings_.gravity;
+        released_.push_back(id);
+      }
+      const T before = kinetic_energy_of(i);
+      store_.position.set(i, b.position);
+      store_.velocity.set(i, b.velocity);
+      store_.angular_velocity.set(i, b.angular_velocity);
+      const T w = kinetic_energy_of(i) - before;
+      c.work += w;
+      energy_.shot_target_work += w;
+    }
+    std::sort(released_.begin(), released_.end());
+    for (const id_type id : released_) {
+      const auto it = resolved_.find(id);
+      TargetImpact<T> r = it->second.impact;
+      r.energy_loss = -it->second.work;  // what the ledger booked (includes gravity's share)
+      resolved_.erase(it);
+      ++target_impacts_;
+      ++resolved_impacts_;
+      std::apply([&](auto&... o) { (notify_target(o, r), ...); }, observers_);
+    }
+  }
+
+  /// After the last kick: shots that will touch a face of the target within the next step and
+  /// have no other shot in reach get their contact integrated now, from the exact touch.
+  template <class Wall>
+  void resolve_new_target_contacts(const Wall& wall) {
+    const T dt = settings_.time_step;
+    const std::size_t n = store_.size();
+    candidates_.clear();
+    for (std::size_t i = 0; i < n; ++i) {
+      const Vector3 v = store_.velocity[i];
+      const WallContact<T>& c = wall_contacts_[i];  // from this step's force evaluation
+      const T gap = -c.overlap, approach = -v.dot(c.normal);
+      if (!(gap >= T(0)) || !(approach > T(0)) || gap > approach * dt) continue;
+      if (target_.count(store_.id(i)) || resolved_.count(store_.id(i))) continue;
+      candidates_.push_back(std::uint32_t(i));
+    }
+    if (candidates_.empty()) return;
+    if constexpr (has_shot_shot) mark_crowded_candidates(dt);
+    for (const std::uint32_t i : candidates_) {
+      if constexpr (has_shot_shot)
+        if (crowded_[i]) continue;
+      start_resolved_contact(wall, i, dt);
+    }
+  }
+
+  /// Time within which a candidate's contact is over, with margin: the elastic duration at
+  /// its approach speed, doubled for damping (t_c / t_el <= 1.3 down to e = 0.2), plus a step.
+  T contact_horizon(std::size_t i, T approach, T dt) const {
+    return T(2) * hertz_contact_duration(target_pair(i), approach) + T(2) * dt;
+  }
+
+  /// crowded_[i]: another shot could come into contact with candidate i before its contact
+  /// is over (their relative speed times the horizon closes the gap). Checked against every
+  /// shot, not only the pair list, so a skin smaller than the reach does not hide one.
+  void mark_crowded_candidates(T dt) {
+    crowded_.assign(store_.size(), 0);
+    const std::size_t n = store_.size();
+    for (const std::uint32_t i : candidates_) {
+      const Vector3 xi = store_.position[i], vi = store_.velocity[i];
+      const T approach = std::max(T(1e-12), T(-vi.dot(wall_contacts_[i].normal)));
+      const T horizon = contact_horizon(i, approach, dt);
+      for (std::size_t j = 0; j < n && !crowded_[i]; ++j) {
+        if (j == i) continue;
+        const T gap = (xi - Vector3(store_.position[j])).norm() - store_.radius(i) - store_.radius(j);
+        const T closing = (vi - Vector3(store_.velocity[j])).norm();
+        if (gap <= closing * horizon) crowded_[i] = 1;
+      }
+    }
+  }
+
+  template <class Wall>
+  void start_resolved_contact(const Wall& wall, std::uint32_t i, T dt) {
+    const T radius = store_.radius(i);
+    Body<T> shot = body_from(store_, i);
+    const WallContact<T> now = wall.contact(shot.position, radius);
+    const T tau = -now.overlap / -shot.velocity.dot(now.normal);  // to the touch, ballistic
+    shot.position += tau * shot.velocity + (T(0.5) * tau * tau) * settings_.gravity;
+    shot.velocity += tau * settings_.gravity;
+    const WallContact<T> touch = wall.contact(shot.position, radius);
+    // Faces only: at an edge or a corner the normal turns during the contact.
+    if (!(touch.normal.dot(now.normal) > T(1) - T(1e-9)) ||
+        !(std::abs(touch.overlap) <= T(1e-9) * radius))
+      return;
+    ResolvedContactState c;
+    c.impact = describe_impact(i, shot.velocity, touch, time_ + tau);
+    ImpactSetup<T> setup;
+    setup.shot = shot;
+    setup.pair = target_pair(i);
+    setup.normal_restitution = double(c.impact.normal_restitution);
+    setup.tangential_restitution = double(c.impact.tangential_restitution);
+    setup.friction = double(settings_.shot_target_friction);
+    setup.wall_normal = touch.normal;
+    setup.wall_point = touch.point;
+    setup.gravity = settings_.gravity;
+    const double elastic = double(hertz_contact_duration(setup.pair, c.impact.normal_speed));
+    const auto result = simulate_impact(
+        law_, setup,
+        ResolvedContact::for_step(double(dt), elastic, settings_.resolved_steps_per_contact),
+        double(dt - tau), double(dt),
+        [&](const Body<T>& b, const std::optional<Body<T>>&) { c.samples.push_back(b); });
+    c.after = result.shot_after;
+    c.after_time = time_ + tau + T(result.elapsed);
+    c.impact.peak_normal_force = T(result.peak_normal_force);
+    c.impact.duration = T(result.contact_duration);
+    c.impact.energy_loss = T(result.kinetic_energy_in - result.kinetic_energy_out);
+    c.impact.rebound_velocity = result.rebound_velocity;
+    resolved_.emplace(store_.id(i), std::move(c));
+  }
+
+  /// A resolved contact whose shot now touches another shot goes back to dt-sampling: its
+  /// episode continues as an ordinary one (the CoR then comes from the continuous-time map).
+  void abort_crowded_resolved_contacts() {
+    const auto view = pairs_.pairs();
+    aborted_.clear();
+    for (std::size_t k = 0; k < view.size(); ++k) {
+      const std::uint32_t i = view.first(k), j = view.second(k);
+      const T reach = store_.radius(i) + store_.radius(j);
+      if ((Vector3(store_.position[i]) - Vector3(store_.position[j])).squaredNorm() >= reach * reach)
+        continue;
+      for (const std::uint32_t m : {i, j})
+        if (resolved_.count(store_.id(m))) aborted_.push_back(store_.id(m));
+    }
+    std::sort(aborted_.begin(), aborted_.end());
+    aborted_.erase(std::unique(aborted_.begin(), aborted_.end()), aborted_.end());
+    for (const id_type id : aborted_) {
+      const auto it = resolved_.find(id);
+      const std::size_t i = store_.index_of(id);
+      TargetEpisode& e = target_[id];
+      e.extra.impact = it->second.impact;
+      e.work = it->second.work;
+      e.peak_normal_force = T(0);
+      e.steps_in_contact = std::uint32_t(it->second.next);
+      e.coefficients = law_.coefficients(target_pair(i), double(e.extra.impact.normal_restitution),
+                                         double(e.extra.impact.tangential_restitution),
+                                         double(settings_.shot_target_friction), 0);
+      resolved_.erase(it);
+      ++aborted_resolved_;
+    }
   }
 
   void start_pair_episode(PairEpisode& e, std::uint32_t i, std::uint32_t j, T approach) {
@@ -567,6 +782,12 @@ private:
   [[no_unique_address]] spot_storage spots_{};
   ParticleStore<T> store_;
   target_contact_storage target_;
+  std::unordered_map<id_type, ResolvedContactState> resolved_;
+  std::vector<id_type> released_, aborted_;
+  std::vector<std::uint32_t> candidates_;
+  std::vector<unsigned char> crowded_;
+  std::vector<WallContact<T>> wall_contacts_;
+  std::size_t resolved_impacts_ = 0, aborted_resolved_ = 0;
   [[no_unique_address]] pair_contact_storage shot_{};
   std::vector<id_type> ended_target_;
   [[no_unique_address]] std::conditional_t<has_shot_shot, std::vector<detail::PairIdKey>,

@@ -1,0 +1,3 @@
+add_executable(scene_throughput main.cpp)
+target_link_libraries(scene_throughput PRIVATE peendem::peendem peendem_project_options)
+peendem_add_bench(scene_throughput 10000)

@@ -1,0 +1,86 @@
+// scene_throughput: the paper's scene (100 m/s, 90 and 45 degrees, fixed CoR 0.4, shot-shot
+// 0.5, friction 0.3, step 20 % of Rayleigh) for N shots (default 10,000): wall time,
+// particle-steps per second, impacts per wall-second, mean shots in flight, and the collision
+// statistics, with shot-target contacts sampled by dt (as LIGGGHTS) and resolved from the touch
+// (peendem's default).
+//
+// Usage: scene_throughput [shots] [repeats]
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <vector>
+
+#include "peendem/observe/statistics.hpp"
+#include "peendem/peendem.hpp"
+#include "peendem/scene/simulation.hpp"
+
+using namespace peendem;
+using V3 = Eigen::Vector3d;
+
+namespace {
+
+struct Row {
+  double wall = 0, particle_steps = 0, steps = 0;
+  std::size_t shot_target = 0, shot_shot = 0, resolved = 0, aborted = 0;
+  double mean_speed = 0, mean_normal = 0, energy = 0;
+};
+
+Row run(double angle, int resolved_steps, std::size_t shots) {
+  const auto steel = Material<double>::steel();
+  auto nozzle = paper_nozzle_parameters<double>(100.0, angle);
+  const CircularNozzle<double> probe(nozzle);
+  const double radius = nozzle.shot_radius;
+  SceneSettings<double> s;
+  s.time_step = 0.2 * rayleigh_time_step(radius, steel);
+  s.target = Box<double>(V3(-15e-3, -15e-3, -30e-3), V3(15e-3, 15e-3, 0));
+  s.shot_target_friction = s.shot_shot_friction = 0.3;
+  s.shot_shot_restitution = 0.5;
+  s.shot_limit = shots;
+  s.resolved_steps_per_contact = resolved_steps;
+  const double margin = 0.5 * nozzle.inner_diameter + 2e-3;
+  const V3 exit = probe.exit_point();
+  s.domain_lower = V3(std::min(-15e-3, exit.x() - margin), std::min(-15e-3, exit.y() - margin), -2 * radius);
+  s.domain_upper = V3(std::max(15e-3, exit.x() + margin), std::max(15e-3, exit.y() + margin), exit.z() + margin);
+  Simulation sim(s, HertzMindlinExact{}, FixedRestitution<double>(0.4), HashedCellList<double>(0.25 * radius),
+                 CircularNozzle<double>(nozzle), CollisionCounter{}, EnergyDissipation<double>{},
+                 ImpactSpeedStatistics<double>(100.0));
+  const auto start = std::chrono::steady_clock::now();
+  sim.run({});
+  Row r;
+  r.wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  r.particle_steps = double(sim.particle_steps());
+  r.steps = double(sim.steps());
+  r.shot_target = sim.observer<CollisionCounter>().shot_target;
+  r.shot_shot = sim.observer<CollisionCounter>().shot_shot;
+  r.resolved = sim.resolved_target_impacts();
+  r.aborted = sim.aborted_resolved_contacts();
+  r.mean_speed = sim.observer<ImpactSpeedStatistics<double>>().mean_impact_speed();
+  r.mean_normal = sim.observer<ImpactSpeedStatistics<double>>().mean_normal_impact_speed();
+  r.energy = sim.observer<EnergyDissipation<double>>().shot_target;
+  return r;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const std::size_t shots = argc > 1 ? std::size_t(std::atol(argv[1])) : 10000;
+  const int repeats = argc > 2 ? std::atoi(argv[2]) : 1;
+  std::printf("# paper scene, %zu shots, dt = 0.2 T_R, HashedCellList skin 0.25 R, one core; "
+              "wall time = median of %d runs\n", shots, repeats);
+  std::printf("%-6s %-9s %8s %12s %10s %9s %8s %8s %9s %8s %8s %8s\n", "angle", "contacts",
+              "wall_s", "pstep/s", "impacts/s", "in_flight", "s-t", "s-s", "resolved", "v_imp",
+              "v_n", "E_st_J");
+  for (double angle : {90.0, 45.0})
+    for (int resolved : {0, 64}) {
+      std::vector<Row> rows;
+      for (int k = 0; k < repeats; ++k) rows.push_back(run(angle, resolved, shots));
+      std::sort(rows.begin(), rows.end(), [](const Row& a, const Row& b) { return a.wall < b.wall; });
+      const Row& r = rows[rows.size() / 2];
+      std::printf("%-6.1f %-9s %8.3f %12.4g %10.4g %9.1f %8zu %8zu %9zu %8.3f %8.3f %8.4f\n", angle,
+                  resolved ? "resolved" : "dt", r.wall, r.particle_steps / r.wall,
+                  double(r.shot_target) / r.wall, r.particle_steps / r.steps, r.shot_target,
+                  r.shot_shot, r.resolved, r.mean_speed, r.mean_normal, r.energy);
+    }
+  return 0;
+}
