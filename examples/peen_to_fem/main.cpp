@@ -7,13 +7,13 @@
 //
 //   peen_to_fem [scene.toml] [shot_peening's scene flags] --out DIR [--shots N]
 //               [--block-size M] [--block-depth M] [--elements-xy N] [--elements-z N]
-//               [--grading R] [--separation M] [--no-ccx]
+//               [--grading R] [--separation M] [--profile-size M] [--no-ccx]
 //
 // Frame: the scene's target is the 30 mm cube with its top face at z = 0, normal +z, which is
 // the FE frame already (abaqus_mesh.hpp); impacts on the cube's sides are not on the block.
 // The block models the window only: its sides are free and shots outside the window are
-// ignored, so the profile is taken over the window's centre (half its size), away from the
-// free sides.
+// ignored, so the profile is taken over a central square of the window (by default half its
+// edge), away from the free sides.
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <cmath>
@@ -50,6 +50,7 @@ struct FemFlags {
   int elements_z = 8;
   double grading = 1.4;        ///< layer thickness ratio, top layer thinnest
   double separation = 0;       ///< m; 0: 4 x the largest load radius (io/abaqus.hpp)
+  double profile_size = 0;     ///< m, edge of the central square the profile averages; 0: half the block
   bool no_ccx = false;
 };
 
@@ -106,6 +107,9 @@ int run(int argc, char** argv) {
                  "thickness ratio of successive layers from the face (1 = uniform)")->capture_default_str();
   app.add_option("--separation", fem.separation,
                  "impacts closer than this (m) go to different load steps; 0: 4 load radii")->capture_default_str();
+  app.add_option("--profile-size", fem.profile_size,
+                 "edge (m) of the central square the profile is averaged over; 0: half the block")
+      ->capture_default_str();
   app.add_flag("--no-ccx", fem.no_ccx, "write DIR/peening.inp only, do not run ccx");
   try {
     app.parse(argc, argv);
@@ -117,6 +121,7 @@ int run(int argc, char** argv) {
   require_in("block_size", fem.block_size, 0.0, bound::open, 30e-3, bound::closed);
   require_in("block_depth", fem.block_depth, 0.0, bound::open, 30e-3, bound::closed);
   require_non_negative("separation", fem.separation);
+  require_in("profile_size", fem.profile_size, 0.0, bound::closed, fem.block_size, bound::closed);
   BlockTarget<double> block;
   block.length_x = block.length_y = fem.block_size;
   block.depth = fem.block_depth;
@@ -163,7 +168,8 @@ int run(int argc, char** argv) {
   const StaticModel<double> model = block_static_model(block);
   AbaqusExportOptions<double> options;
   options.separation_m = fem.separation;
-  options.peened_area = PeenedArea<double>{-half / 2, half / 2, -half / 2, half / 2};
+  const double profile_half = fem.profile_size > 0 ? fem.profile_size / 2 : half / 2;
+  options.peened_area = PeenedArea<double>{-profile_half, profile_half, -profile_half, profile_half};
   {  // a load circle narrower than the node spacing puts the whole force on one node: a point
      // load, under which the plastic Newton iterations of ccx diverge
     double smallest = INFINITY, largest = 0;
@@ -239,7 +245,7 @@ int run(int argc, char** argv) {
   j["settings"]["block"] = {{"size_m", fem.block_size},     {"depth_m", fem.block_depth},
                             {"elements_xy", fem.elements_xy}, {"elements_z", fem.elements_z},
                             {"grading", fem.grading},        {"window_m", fem.block_size},
-                            {"profile_area_m", half}};
+                            {"profile_size_m", 2 * profile_half}};
   {
     std::ofstream summary(dir / "summary.json");
     summary << j.dump(2) << '\n';
