@@ -3,6 +3,7 @@ find_package(doctest REQUIRED)
 add_library(peendem_doctest_main STATIC doctest_main.cpp)
 target_link_libraries(peendem_doctest_main PUBLIC doctest::doctest peendem::peendem
                                                   peendem_project_options)
+target_include_directories(peendem_doctest_main PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})  # support/
 
 # One executable per test file, tests/<module>/test_<name>.cpp -> test_<module>_<name>.
 # A test file may need extra libraries; list them in PEENDEM_TEST_LIBS_<module>_<name>.

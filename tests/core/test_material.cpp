@@ -1,6 +1,8 @@
 // Material validation and effective pair properties against the closed forms.
 #include <doctest/doctest.h>
 
+#include "support/invalid_argument.hpp"
+
 #include <cmath>
 #include <limits>
 #include <string>
@@ -11,15 +13,7 @@
 using peendem::Material;
 
 namespace {
-template <class F>
-std::string message_of(F&& f) {
-  try {
-    f();
-  } catch (const peendem::invalid_argument& e) {
-    return e.what();
-  }
-  return {};
-}
+using peendem_test::message_of;
 }  // namespace
 
 TEST_CASE_TEMPLATE("material stores and derives shear modulus", T, double, float) {

@@ -2,6 +2,8 @@
 // overlap-free placement, determinism, and the aim geometry against closed forms.
 #include <doctest/doctest.h>
 
+#include "support/invalid_argument.hpp"
+
 #include <Eigen/Core>
 #include <cmath>
 #include <cstddef>
@@ -43,15 +45,7 @@ std::vector<Emitted> run(CircularNozzle<T>& nozzle, double until, double step) {
 // Rate from the scene's closed form: m_dot / (rho pi/6 d^3).
 double paper_rate() { return (9.25 / 60.0) / (7800.0 * std::numbers::pi / 6.0 * std::pow(0.58e-3, 3)); }
 
-template <class F>
-std::string message_of(F&& f) {
-  try {
-    f();
-  } catch (const peendem::invalid_argument& e) {
-    return e.what();
-  }
-  return {};
-}
+using peendem_test::message_of;
 
 }  // namespace
 

@@ -3,6 +3,8 @@
 // CalculiX stress output.
 #include <doctest/doctest.h>
 
+#include "support/invalid_argument.hpp"
+
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
@@ -25,15 +27,7 @@ using namespace peendem;
 
 namespace {
 
-template <class F>
-std::string message_of(F&& f) {
-  try {
-    f();
-  } catch (const peendem::invalid_argument& e) {
-    return e.what();
-  }
-  return {};
-}
+using peendem_test::message_of;
 
 /// Uniform random impacts on [0, side]^2 at z = 0, times 0, 1, 2, ... in shuffled order.
 template <class T>

@@ -3,6 +3,8 @@
 // independent least-squares fit of the paper's Table 1.
 #include <doctest/doctest.h>
 
+#include "support/invalid_argument.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -21,16 +23,7 @@
 using peendem::ImpactInfo;
 
 namespace {
-template <class F>
-std::string parameter_of(F&& f) {
-  try {
-    f();
-  } catch (const peendem::invalid_argument& e) {
-    CHECK(std::string(e.what()).find(e.parameter()) != std::string::npos);
-    return e.parameter();
-  }
-  return "(no throw)";
-}
+using peendem_test::parameter_of;
 template <class T>
 ImpactInfo<T> hit(std::uint32_t spot_count, T speed = T(100), T angle = T(90)) {
   return {speed, angle, spot_count};
