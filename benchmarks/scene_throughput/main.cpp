@@ -4,9 +4,10 @@
 // statistics, with shot-target contacts sampled by dt (as LIGGGHTS) and resolved from the touch
 // (peendem's default).
 //
-// Usage: scene_throughput [shots] [repeats]
+// Usage: scene_throughput [shots] [repeats] [skin_m]
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <cstdio>
 #include <cstdlib>
 #include <vector>
@@ -21,12 +22,12 @@ using V3 = Eigen::Vector3d;
 namespace {
 
 struct Row {
-  double wall = 0, particle_steps = 0, steps = 0;
+  double cpu = 0, wall = 0, particle_steps = 0, steps = 0;
   std::size_t shot_target = 0, shot_shot = 0, resolved = 0, aborted = 0;
   double mean_speed = 0, mean_normal = 0, energy = 0;
 };
 
-Row run(double angle, int resolved_steps, std::size_t shots) {
+Row run(double angle, int resolved_steps, std::size_t shots, double skin) {
   const auto steel = Material<double>::steel();
   auto nozzle = paper_nozzle_parameters<double>(100.0, angle);
   const CircularNozzle<double> probe(nozzle);
@@ -42,12 +43,14 @@ Row run(double angle, int resolved_steps, std::size_t shots) {
   const V3 exit = probe.exit_point();
   s.domain_lower = V3(std::min(-15e-3, exit.x() - margin), std::min(-15e-3, exit.y() - margin), -2 * radius);
   s.domain_upper = V3(std::max(15e-3, exit.x() + margin), std::max(15e-3, exit.y() + margin), exit.z() + margin);
-  Simulation sim(s, HertzMindlinExact{}, FixedRestitution<double>(0.4), HashedCellList<double>(0.25 * radius),
+  Simulation sim(s, HertzMindlinExact{}, FixedRestitution<double>(0.4), HashedCellList<double>(skin),
                  CircularNozzle<double>(nozzle), CollisionCounter{}, EnergyDissipation<double>{},
                  ImpactSpeedStatistics<double>(100.0));
   const auto start = std::chrono::steady_clock::now();
+  const std::clock_t cpu_start = std::clock();
   sim.run({});
   Row r;
+  r.cpu = double(std::clock() - cpu_start) / CLOCKS_PER_SEC;  // this process's CPU time
   r.wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   r.particle_steps = double(sim.particle_steps());
   r.steps = double(sim.steps());
@@ -66,20 +69,21 @@ Row run(double angle, int resolved_steps, std::size_t shots) {
 int main(int argc, char** argv) {
   const std::size_t shots = argc > 1 ? std::size_t(std::atol(argv[1])) : 10000;
   const int repeats = argc > 2 ? std::atoi(argv[2]) : 1;
-  std::printf("# paper scene, %zu shots, dt = 0.2 T_R, HashedCellList skin 0.25 R, one core; "
-              "wall time = median of %d runs\n", shots, repeats);
-  std::printf("%-6s %-9s %8s %12s %10s %9s %8s %8s %9s %8s %8s %8s\n", "angle", "contacts",
-              "wall_s", "pstep/s", "impacts/s", "in_flight", "s-t", "s-s", "resolved", "v_imp",
+  const double skin = argc > 3 ? std::atof(argv[3]) : 0.5e-3;  // Verlet skin (m)
+  std::printf("# paper scene, %zu shots, dt = 0.2 T_R, HashedCellList skin %g m, one core; "
+              "CPU time (rates per CPU second) = median of %d runs\n", shots, skin, repeats);
+  std::printf("%-6s %-9s %8s %8s %12s %10s %9s %8s %8s %9s %8s %8s %8s\n", "angle", "contacts",
+              "cpu_s", "wall_s", "pstep/s", "impacts/s", "in_flight", "s-t", "s-s", "resolved", "v_imp",
               "v_n", "E_st_J");
   for (double angle : {90.0, 45.0})
     for (int resolved : {0, 64}) {
       std::vector<Row> rows;
-      for (int k = 0; k < repeats; ++k) rows.push_back(run(angle, resolved, shots));
-      std::sort(rows.begin(), rows.end(), [](const Row& a, const Row& b) { return a.wall < b.wall; });
+      for (int k = 0; k < repeats; ++k) rows.push_back(run(angle, resolved, shots, skin));
+      std::sort(rows.begin(), rows.end(), [](const Row& a, const Row& b) { return a.cpu < b.cpu; });
       const Row& r = rows[rows.size() / 2];
-      std::printf("%-6.1f %-9s %8.3f %12.4g %10.4g %9.1f %8zu %8zu %9zu %8.3f %8.3f %8.4f\n", angle,
-                  resolved ? "resolved" : "dt", r.wall, r.particle_steps / r.wall,
-                  double(r.shot_target) / r.wall, r.particle_steps / r.steps, r.shot_target,
+      std::printf("%-6.1f %-9s %8.3f %8.3f %12.4g %10.4g %9.1f %8zu %8zu %9zu %8.3f %8.3f %8.4f\n", angle,
+                  resolved ? "resolved" : "dt", r.cpu, r.wall, r.particle_steps / r.cpu,
+                  double(r.shot_target) / r.cpu, r.particle_steps / r.steps, r.shot_target,
                   r.shot_shot, r.resolved, r.mean_speed, r.mean_normal, r.energy);
     }
   return 0;
