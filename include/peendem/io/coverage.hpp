@@ -20,20 +20,12 @@
 #include <vector>
 
 #include "peendem/core/effective.hpp"
+#include "peendem/core/detail/write_number.hpp"
 #include "peendem/core/error.hpp"
 #include "peendem/io/abaqus.hpp"
 #include "peendem/observe/events.hpp"
 
 namespace peendem {
-
-namespace detail {
-template <class V>
-void write_coverage_number(std::ostream& out, V value) {
-  char buffer[64];
-  const auto r = std::to_chars(buffer, buffer + sizeof buffer, value);
-  out.write(buffer, r.ptr - buffer);
-}
-}  // namespace detail
 
 /// Dent counts on a raster of the peened rectangle [u_min, u_max] x [v_min, v_max].
 template <class T = double>
@@ -90,9 +82,9 @@ public:
     out << "u_m,v_m,dents\n";
     for (std::size_t j = 0; j < cells_v_; ++j)
       for (std::size_t i = 0; i < cells_u_; ++i) {
-        detail::write_coverage_number(out, u_min_ + (T(i) + T(0.5)) * cell_);
+        detail::write_number(out, u_min_ + (T(i) + T(0.5)) * cell_);
         out << ',';
-        detail::write_coverage_number(out, v_min_ + (T(j) + T(0.5)) * cell_);
+        detail::write_number(out, v_min_ + (T(j) + T(0.5)) * cell_);
         out << ',' << counts_[j * cells_u_ + i] << '\n';
       }
   }
@@ -140,9 +132,9 @@ public:
   void write_csv(std::ostream& out) const {
     out << "time_s,impacts,coverage\n";
     for (const Row& r : rows_) {
-      detail::write_coverage_number(out, r.time);
+      detail::write_number(out, r.time);
       out << ',' << r.impacts << ',';
-      detail::write_coverage_number(out, r.coverage);
+      detail::write_number(out, r.coverage);
       out << '\n';
     }
   }

@@ -22,6 +22,7 @@
 #include <utility>
 #include <vector>
 
+#include "peendem/core/detail/write_number.hpp"
 #include "peendem/core/error.hpp"
 #include "peendem/core/particles.hpp"
 #include "peendem/observe/events.hpp"
@@ -29,13 +30,6 @@
 namespace peendem {
 
 namespace detail {
-
-template <class V>
-void write_vtk_number(std::ostream& out, V value) {
-  char buffer[64];
-  const auto r = std::to_chars(buffer, buffer + sizeof buffer, value);
-  out.write(buffer, r.ptr - buffer);
-}
 
 template <class V>
 constexpr const char* vtk_type_name() {
@@ -58,7 +52,7 @@ void write_vtk_array(std::ostream& out, const char* name, int components, std::s
     out << "          ";
     for (int c = 0; c < components; ++c) {
       if (c) out << ' ';
-      write_vtk_number(out, static_cast<V>(get(i, c)));
+      write_number(out, static_cast<V>(get(i, c)));
     }
     out << '\n';
   }
@@ -170,7 +164,7 @@ public:
            "byte_order=\"LittleEndian\">\n  <Collection>\n";
     for (const auto& [t, name] : snapshots_) {
       pvd << "    <DataSet timestep=\"";
-      detail::write_vtk_number(pvd, t);
+      detail::write_number(pvd, t);
       pvd << "\" part=\"0\" file=\"" << name << "\"/>\n";
     }
     pvd << "  </Collection>\n</VTKFile>\n";

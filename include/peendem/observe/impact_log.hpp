@@ -8,19 +8,10 @@
 #include <string>
 #include <vector>
 
+#include "peendem/core/detail/write_number.hpp"
 #include "peendem/observe/events.hpp"
 
 namespace peendem {
-
-namespace detail {
-/// Shortest text that reads back to the same value (std::to_chars): logs compare byte by byte.
-template <class T>
-void write_number(std::ostream& out, T value) {
-  char buffer[64];
-  const auto result = std::to_chars(buffer, buffer + sizeof buffer, value);
-  out.write(buffer, result.ptr - buffer);
-}
-}  // namespace detail
 
 template <class T = double>
 class ImpactLog {
