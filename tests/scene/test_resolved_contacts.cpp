@@ -125,3 +125,12 @@ TEST_CASE("a shot that arrives during a resolved contact hands it back to dt-sam
   CHECK(log[0].time == doctest::Approx(lead).epsilon(1e-9));  // A's record keeps its touch
   for (const auto& r : log) CHECK(std::isfinite(r.rebound_velocity.norm()));
 }
+
+TEST_CASE("resolved_steps_per_contact: 0 (off) or 8..100000") {
+  auto bad = settings(4);
+  CHECK_THROWS_WITH_AS(Simulation(bad, HertzExact{}, FixedRestitution<double>(0.4), NoPairs{},
+                                  ShotList<double>({}), ImpactLog<double>{}),
+                       doctest::Contains("resolved_steps_per_contact"), peendem::invalid_argument);
+  CHECK_NOTHROW(Simulation(settings(0), HertzExact{}, FixedRestitution<double>(0.4), NoPairs{},
+                           ShotList<double>({}), ImpactLog<double>{}));
+}

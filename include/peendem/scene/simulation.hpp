@@ -220,6 +220,9 @@ public:
     require_non_negative("shot_target_friction", settings.shot_target_friction);
     require_non_negative("shot_shot_friction", settings.shot_shot_friction);
     require_restitution("shot_shot_restitution", settings.shot_shot_restitution);
+    if (settings.resolved_steps_per_contact != 0)  // 0 = off
+      require_in("resolved_steps_per_contact", settings.resolved_steps_per_contact, 8,
+                 bound::closed, 100000, bound::closed);
     for (int c = 0; c < 3; ++c) {
       require_finite("gravity", settings.gravity[c]);
       if (!(settings.domain_lower[c] < settings.domain_upper[c]))
