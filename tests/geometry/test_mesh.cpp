@@ -3,6 +3,8 @@
 // the grid against testing every triangle alone, and input validation.
 #include <doctest/doctest.h>
 
+#include "support/invalid_argument.hpp"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -97,15 +99,7 @@ void check_same_contact(const WallContact<T>& mesh, const WallContact<T>& wall, 
   CHECK((mesh.point - wall.point).norm() <= tol);
 }
 
-template <class F>
-std::string message_of(F&& f) {
-  try {
-    f();
-  } catch (const peendem::invalid_argument& e) {
-    return std::string(e.parameter()) + "|" + e.what();
-  }
-  return {};
-}
+using peendem_test::parameter_and_message_of;
 
 // Compares a mesh with a Box for random spheres whose centres lie outside the box.
 template <class T>
@@ -330,14 +324,14 @@ TEST_CASE("grid query equals testing every triangle on its own") {
 TEST_CASE("mesh input is validated") {
   using V = V3<double>;
   const std::vector<V> v = {V(0, 0, 0), V(1, 0, 0), V(0, 1, 0)};
-  CHECK(message_of([&] { TriangleMesh<double>(v, {}); }).rfind("triangles|triangles is empty", 0) == 0);
-  CHECK(message_of([&] { TriangleMesh<double>(v, {Tri{0, 1, 3}}); })
+  CHECK(parameter_and_message_of([&] { TriangleMesh<double>(v, {}); }).rfind("triangles|triangles is empty", 0) == 0);
+  CHECK(parameter_and_message_of([&] { TriangleMesh<double>(v, {Tri{0, 1, 3}}); })
             .find("triangles[0] = (0, 1, 3) is outside the allowed range: vertex indices below 3") != std::string::npos);
-  CHECK(message_of([&] { TriangleMesh<double>({V(0, 0, 0), V(1, 0, 0), V(2, 0, 0)}, {Tri{0, 1, 2}}); })
+  CHECK(parameter_and_message_of([&] { TriangleMesh<double>({V(0, 0, 0), V(1, 0, 0), V(2, 0, 0)}, {Tri{0, 1, 2}}); })
             .find("degenerate") != std::string::npos);
   // Identical coordinates merge: this triangle has two equal corners.
-  CHECK(message_of([&] { TriangleMesh<double>({V(0, 0, 0), V(1, 0, 0), V(1, 0, 0)}, {Tri{0, 1, 2}}); })
+  CHECK(parameter_and_message_of([&] { TriangleMesh<double>({V(0, 0, 0), V(1, 0, 0), V(1, 0, 0)}, {Tri{0, 1, 2}}); })
             .rfind("triangles|", 0) == 0);
-  CHECK(message_of([&] { TriangleMesh<double>({V(0, 0, 0), V(1, 0, 0), V(0, INFINITY, 0)}, {Tri{0, 1, 2}}); })
+  CHECK(parameter_and_message_of([&] { TriangleMesh<double>({V(0, 0, 0), V(1, 0, 0), V(0, INFINITY, 0)}, {Tri{0, 1, 2}}); })
             .find("vertices[2] = (0, inf, 0) is outside the allowed range finite vectors") != std::string::npos);
 }

@@ -2,6 +2,8 @@
 // point of a densely sampled surface.
 #include <doctest/doctest.h>
 
+#include "support/invalid_argument.hpp"
+
 #include <cmath>
 #include <limits>
 #include <random>
@@ -19,15 +21,7 @@ namespace {
 template <class T>
 using V3 = Eigen::Matrix<T, 3, 1>;
 
-template <class F>
-std::string message_of(F&& f) {
-  try {
-    f();
-  } catch (const peendem::invalid_argument& e) {
-    return std::string(e.parameter()) + "|" + e.what();
-  }
-  return {};
-}
+using peendem_test::parameter_and_message_of;
 
 template <class T>
 void check_vector(const V3<T>& actual, const V3<T>& expected, double tolerance) {
@@ -60,18 +54,18 @@ TEST_CASE_TEMPLATE("plane: overlap, normal and point by hand", T, double, float)
 
 TEST_CASE("plane and rectangle validate their input") {
   using V = V3<double>;
-  CHECK(message_of([] { Plane<double>(V::Zero(), V::Zero()); }).rfind("normal|normal = (0, 0, 0)", 0) == 0);
+  CHECK(parameter_and_message_of([] { Plane<double>(V::Zero(), V::Zero()); }).rfind("normal|normal = (0, 0, 0)", 0) == 0);
   const double nan = std::numeric_limits<double>::quiet_NaN();
-  CHECK(message_of([&] { Plane<double>(V::Zero(), V(nan, 0, 1)); }).rfind("normal|", 0) == 0);
-  CHECK(message_of([&] { Plane<double>(V(0, nan, 0), V(0, 0, 1)); }).rfind("point|", 0) == 0);
-  CHECK(message_of([] { Rectangle<double>(V::Zero(), V(0, 0, 1), V(0, 0, 3), 1, 1); })
+  CHECK(parameter_and_message_of([&] { Plane<double>(V::Zero(), V(nan, 0, 1)); }).rfind("normal|", 0) == 0);
+  CHECK(parameter_and_message_of([&] { Plane<double>(V(0, nan, 0), V(0, 0, 1)); }).rfind("point|", 0) == 0);
+  CHECK(parameter_and_message_of([] { Rectangle<double>(V::Zero(), V(0, 0, 1), V(0, 0, 3), 1, 1); })
             .rfind("u_axis|", 0) == 0);
-  CHECK(message_of([] { Rectangle<double>(V::Zero(), V(0, 0, 1), V(1, 0, 0), -1, 1); })
+  CHECK(parameter_and_message_of([] { Rectangle<double>(V::Zero(), V(0, 0, 1), V(1, 0, 0), -1, 1); })
             .find("half_width_u = -1 is outside the allowed range") != std::string::npos);
-  CHECK(message_of([] { Rectangle<double>(V::Zero(), V(0, 0, 1), V(1, 0, 0), 1, 0); })
+  CHECK(parameter_and_message_of([] { Rectangle<double>(V::Zero(), V(0, 0, 1), V(1, 0, 0), 1, 0); })
             .rfind("half_width_v|", 0) == 0);
-  CHECK(message_of([] { Box<double>(V(0, 0, 0), V(1, 0, 1)); }).rfind("max_corner|", 0) == 0);
-  CHECK(message_of([&] { Box<double>(V(nan, 0, 0), V(1, 1, 1)); }).rfind("min_corner|", 0) == 0);
+  CHECK(parameter_and_message_of([] { Box<double>(V(0, 0, 0), V(1, 0, 1)); }).rfind("max_corner|", 0) == 0);
+  CHECK(parameter_and_message_of([&] { Box<double>(V(nan, 0, 0), V(1, 1, 1)); }).rfind("min_corner|", 0) == 0);
 }
 
 TEST_CASE_TEMPLATE("rectangle: face, edge and corner regions by hand", T, double, float) {

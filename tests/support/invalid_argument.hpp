@@ -33,4 +33,15 @@ std::string parameter_of(F&& f) {
   return "(no throw)";
 }
 
+/// "parameter|message" of the peendem::invalid_argument that f() throws; empty if none.
+template <class F>
+std::string parameter_and_message_of(F&& f) {
+  try {
+    f();
+  } catch (const peendem::invalid_argument& e) {
+    return e.parameter() + "|" + e.what();
+  }
+  return {};
+}
+
 }  // namespace peendem_test
