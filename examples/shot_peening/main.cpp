@@ -7,9 +7,9 @@
 //                [--shot-shot-cor E] [--friction MU] [--shots N] [--dt-fraction F] [--seed S]
 //                [--no-shot-shot] [--out DIR] [--plots] [--json]
 //
-// The options, the scene and the settings the paper leaves open: examples/common/scene_options.hpp.
-// Coverage is measured on the nozzle's footprint on the top face (the ellipse's bounding
-// rectangle, clipped to the face), dents of the Hertz contact radius at each impact's peak force.
+// The options, the scene and the settings the paper leaves open: examples/common/scene_options.hpp;
+// the run, its observers (coverage on the nozzle footprint) and the JSON summary:
+// examples/common/scene_run.hpp.
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
@@ -25,114 +25,15 @@
 #include <vector>
 
 #include "gnuplot.hpp"
-#include "peendem/io/coverage.hpp"
-#include "peendem/observe/impact_log.hpp"
-#include "peendem/observe/speed_windows.hpp"
-#include "peendem/observe/statistics.hpp"
 #include "scene_options.hpp"
+#include "scene_run.hpp"
 
 namespace {
 
 using namespace peendem;
 using namespace peendem_examples;
 
-struct Results {
-  std::size_t shots_emitted = 0, shot_target = 0, shot_shot = 0;
-  double energy_target = 0, energy_shot = 0, mean_speed = 0, mean_normal_speed = 0;
-  double retained_fraction = 0, simulated_seconds = 0, wall_seconds = 0;
-  std::uint64_t particle_steps = 0, steps = 0;
-  std::optional<std::size_t> steady_state;
-  std::string csv, coverage_csv, coverage_map_csv;
-  std::string coverage_plot_matrix;  ///< the map max-pooled to <= 300 pixels a side (gnuplot)
-  double plot_u_min = 0, plot_v_min = 0, plot_pixel = 0;
-  double final_coverage = 0;
-  std::vector<double> impact_speeds;  ///< v_imp in impact order (with --plots)
-};
-
-/// The coverage area: the bounding rectangle of the nozzle's footprint on the face (an ellipse
-/// of semi-axes r_n / sin(angle) along the travel direction x and r_n across), clipped to the face.
-struct Footprint {
-  double along, across, cell;
-};
-Footprint footprint(const Config& c) {
-  const double r = 0.5 * c.nozzle_diameter;
-  return {std::min(15e-3, r / std::sin(c.angle * std::numbers::pi / 180.0)), std::min(15e-3, r),
-          10e-6};  // cell ~1/10 of a dent radius at 100 m/s
-}
-CoverageMap<double> footprint_map(const Config& c) {
-  const Footprint f = footprint(c);
-  return CoverageMap<double>(-f.along, f.along, -f.across, f.across, f.cell);
-}
-
-/// The dent counts max-pooled over k x k cells, k such that no side exceeds 300 pixels (a
-/// full-resolution image of ~10^6 cells takes gnuplot tens of seconds), as a gnuplot matrix:
-/// one line per pixel row (v), blank-separated counts.
-std::string pooled_matrix(const CoverageMap<double>& map, std::size_t& k) {
-  k = std::max<std::size_t>(1, (std::max(map.cells_u(), map.cells_v()) + 299) / 300);
-  const std::size_t nu = (map.cells_u() + k - 1) / k, nv = (map.cells_v() + k - 1) / k;
-  std::vector<std::uint32_t> pooled(nu * nv, 0);
-  for (std::size_t j = 0; j < map.cells_v(); ++j)
-    for (std::size_t i = 0; i < map.cells_u(); ++i) {
-      std::uint32_t& p = pooled[(j / k) * nu + i / k];
-      p = std::max(p, map.counts()[j * map.cells_u() + i]);
-    }
-  std::ostringstream out;
-  for (std::size_t j = 0; j < nv; ++j)
-    for (std::size_t i = 0; i < nu; ++i) out << pooled[j * nu + i] << (i + 1 == nu ? '\n' : ' ');
-  return out.str();
-}
-
-template <class Restitution, class Pairs>
-Results run_scene(const Config& c, const Scene& scene, Restitution restitution, Pairs pairs,
-                  bool plots) {
-  Simulation sim(scene.settings, HertzMindlinExact{}, std::move(restitution), std::move(pairs),
-                 CircularNozzle<double>(scene.nozzle), ImpactLog<double>{}, CollisionCounter{},
-                 EnergyDissipation<double>{}, ImpactSpeedStatistics<double>(c.velocity),
-                 ImpactSpeedWindows<double>(c.velocity),
-                 CoverageHistory<double>(footprint_map(c), shot_target_pair(scene)));
-  TerminalProgress progress(c.shots, [](const auto& s) {
-    return s.template observer<CollisionCounter>().shot_target;
-  });
-  const auto start = std::chrono::steady_clock::now();
-  sim.run({}, progress);
-  progress.finish();
-  Results r;
-  r.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  const auto& counts = sim.template observer<CollisionCounter>();
-  const auto& energy = sim.template observer<EnergyDissipation<double>>();
-  const auto& speeds = sim.template observer<ImpactSpeedStatistics<double>>();
-  const auto& coverage = sim.template observer<CoverageHistory<double>>();
-  r.shots_emitted = sim.shots_emitted();
-  r.shot_target = counts.shot_target;
-  r.shot_shot = counts.shot_shot;
-  r.energy_target = energy.shot_target;
-  r.energy_shot = energy.shot_shot;
-  r.mean_speed = speeds.mean_impact_speed();
-  r.mean_normal_speed = speeds.mean_normal_impact_speed();
-  r.retained_fraction = speeds.retained_speed_fraction();
-  r.steady_state = sim.template observer<ImpactSpeedWindows<double>>().steady_state_impact_number();
-  r.simulated_seconds = sim.time();
-  r.particle_steps = sim.particle_steps();
-  r.steps = sim.steps();
-  r.final_coverage = coverage.map().covered_fraction();
-  if (!c.out.empty()) {
-    std::ostringstream csv, cov, map;
-    sim.template observer<ImpactLog<double>>().write_csv(csv);
-    coverage.write_csv(cov);
-    coverage.map().write_map_csv(map);
-    r.csv = csv.str(), r.coverage_csv = cov.str(), r.coverage_map_csv = map.str();
-  }
-  if (plots) {
-    std::size_t k = 1;
-    r.coverage_plot_matrix = pooled_matrix(coverage.map(), k);
-    const Footprint f = footprint(c);
-    r.plot_u_min = -f.along, r.plot_v_min = -f.across, r.plot_pixel = double(k) * f.cell;
-  }
-  if (plots)
-    for (const auto& m : sim.template observer<ImpactLog<double>>().records())
-      r.impact_speeds.push_back(m.impact_speed);
-  return r;
-}
+using Results = SceneResults;
 
 /// Histogram of v_imp / v_i in bins of 0.05 centred on 0, 0.05, ..., 1.2 (so v_imp = v_i sits
 /// mid-bin; the last bin takes everything above), as a probability density.
@@ -232,27 +133,9 @@ int run(int argc, char** argv) {
   const Config c = scene_flags.resolve();
   if (plots && c.out.empty()) throw config_error("plots: needs an output directory (--out DIR)");
   const Scene scene = build_scene(c);
-  const Results r = with_scene_policies(c, scene, [&](auto restitution, auto pairs) {
-    return run_scene(c, scene, std::move(restitution), std::move(pairs), plots);
-  });
+  const Results r = run_configured_scene(c, scene, plots);
 
-  nlohmann::json j;
-  j["shots_emitted"] = r.shots_emitted;
-  j["shot_target_collisions"] = r.shot_target;
-  j["shot_shot_collisions"] = r.shot_shot;
-  j["energy_loss_shot_target_J"] = r.energy_target;
-  j["energy_loss_shot_shot_J"] = r.energy_shot;
-  j["mean_impact_velocity_m_s"] = r.mean_speed;  // NaN (no impact) is written as null
-  j["mean_normal_impact_velocity_m_s"] = r.mean_normal_speed;
-  j["fraction_impacts_ge_90pct_vi"] = r.retained_fraction;
-  // Windows of 500 impacts whose mean v_imp / v_i moves by <= 2 % (observe/speed_windows.hpp).
-  if (r.steady_state) j["steady_state_impact_number"] = *r.steady_state;
-  else j["steady_state_impact_number"] = nullptr;
-  j["simulated_seconds"] = r.simulated_seconds;
-  j["particle_steps"] = r.particle_steps;
-  j["steps"] = r.steps;
-  j["wall_seconds"] = r.wall_seconds;
-  j["settings"] = settings_json(c, scene);
+  const nlohmann::json j = summary_json(c, scene, r);
   if (!c.out.empty()) {
     const std::filesystem::path dir(c.out);
     std::filesystem::create_directories(dir);
