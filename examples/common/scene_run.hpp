@@ -37,6 +37,8 @@ struct SceneResults {
   std::string coverage_plot_matrix;  ///< the map max-pooled to <= 300 pixels a side (gnuplot)
   double plot_u_min = 0, plot_v_min = 0, plot_pixel = 0;
   double final_coverage = 0;
+  /// (time, impacts, covered fraction) after each impact, for times to a coverage fraction.
+  std::vector<peendem::CoverageHistory<double>::Row> coverage_rows;
   std::vector<double> impact_speeds;  ///< v_imp in impact order (with plots)
 };
 
@@ -113,6 +115,7 @@ SceneResults run_scene(const Config& c, const Scene& scene, Restitution restitut
   r.particle_steps = sim.particle_steps();
   r.steps = sim.steps();
   r.final_coverage = coverage.map().covered_fraction();
+  r.coverage_rows = coverage.rows();
   if (!c.out.empty()) {
     std::ostringstream csv, cov, map;
     sim.template observer<ImpactLog<double>>().write_csv(csv);

@@ -1,0 +1,50 @@
+find_package(CLI11 REQUIRED)
+find_package(tomlplusplus REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(Boost 1.71 REQUIRED)  # header-only Boost.Math: Student t quantile
+
+# MPI is optional: with it the study's runs spread over `mpirun -np N` ranks; without, the same
+# program runs them serially (examples/common/mpi_batch.hpp).
+option(PEENDEM_EXAMPLES_WITH_MPI "Build peen_study and peen_optimise with MPI when found" ON)
+if(PEENDEM_EXAMPLES_WITH_MPI)
+  find_package(MPI COMPONENTS CXX)
+endif()
+
+add_executable(peen_study main.cpp)
+target_include_directories(peen_study PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../common)
+target_link_libraries(peen_study PRIVATE peendem::peendem peendem_project_options CLI11::CLI11
+                                         tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json
+                                         Boost::headers)
+if(MPI_CXX_FOUND)
+  target_link_libraries(peen_study PRIVATE MPI::MPI_CXX)
+  target_compile_definitions(peen_study PRIVATE PEENDEM_EXAMPLES_MPI=1)
+endif()
+
+if(PEENDEM_BUILD_TESTS)
+  add_executable(peen_study_check check_study.cpp)
+  target_link_libraries(peen_study_check PRIVATE peendem_project_options nlohmann_json::nlohmann_json)
+  target_compile_features(peen_study_check PRIVATE cxx_std_20)
+  set(tiny ${CMAKE_CURRENT_SOURCE_DIR}/tests/tiny.toml)
+  # 2 angles x 2 seeds x 200 shots: rows against shot_peening --json, means and CIs recomputed.
+  add_test(NAME examples.peen_study_tiny
+           COMMAND ${CMAKE_COMMAND} -DSTUDY=$<TARGET_FILE:peen_study> -DCHECK=$<TARGET_FILE:peen_study_check>
+                   -DSHOT_PEENING=$<TARGET_FILE:shot_peening> -DTOML=${tiny}
+                   -DOUT=${CMAKE_CURRENT_BINARY_DIR}/tiny -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/tiny_test.cmake)
+  set_tests_properties(examples.peen_study_tiny PROPERTIES TIMEOUT 300)
+  foreach(case IN ITEMS unknown_key wrong_type bad_value unknown_sweep)
+    add_test(NAME examples.peen_study_${case}
+             COMMAND peen_study ${CMAKE_CURRENT_SOURCE_DIR}/tests/${case}.toml --out ${CMAKE_CURRENT_BINARY_DIR}/${case})
+  endforeach()
+  set_tests_properties(examples.peen_study_unknown_key PROPERTIES PASS_REGULAR_EXPRESSION "unknown key 'study.bogus'")
+  set_tests_properties(examples.peen_study_wrong_type PROPERTIES PASS_REGULAR_EXPRESSION "sweep.angle: expected a number, got string")
+  set_tests_properties(examples.peen_study_bad_value PROPERTIES PASS_REGULAR_EXPRESSION "angle = 120 is outside the allowed range")
+  set_tests_properties(examples.peen_study_unknown_sweep PROPERTIES PASS_REGULAR_EXPRESSION "unknown key 'sweep.shot_diameter'")
+  if(MPI_CXX_FOUND)
+    # The same tiny study on 2 ranks: runs.csv and summary.csv byte for byte the serial ones.
+    add_test(NAME examples.peen_study_mpi
+             COMMAND ${CMAKE_COMMAND} -DSTUDY=$<TARGET_FILE:peen_study> -DMPIEXEC=${MPIEXEC_EXECUTABLE}
+                     -DTOML=${tiny} -DOUT=${CMAKE_CURRENT_BINARY_DIR}/tiny_mpi
+                     -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/mpi_test.cmake)
+    set_tests_properties(examples.peen_study_mpi PROPERTIES TIMEOUT 300)
+  endif()
+endif()
