@@ -14,6 +14,7 @@
 #include "peendem/scene/simulation.hpp"
 #include "peendem/spatial/cell_list.hpp"
 #include "peendem/spatial/no_pairs.hpp"
+#include "support/scene_shots.hpp"
 
 using namespace peendem;
 using V3 = Eigen::Vector3d;
@@ -26,13 +27,7 @@ const Material<double> steel = Material<double>::steel();
 const double rayleigh = rayleigh_time_step(radius, steel);
 
 ScheduledShot<double> shot(const V3& position, const V3& velocity, double time = 0) {
-  ScheduledShot<double> s;
-  s.emission_time = time;
-  s.particle.position = position;
-  s.particle.velocity = velocity;
-  s.particle.radius = radius;
-  s.particle.mass = mass;
-  return s;
+  return peendem_test::shot_at(position, velocity, time, radius);
 }
 
 SceneSettings<double> settings(int resolved_steps, double friction = 0, std::size_t shots = 1) {

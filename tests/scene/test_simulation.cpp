@@ -21,6 +21,7 @@
 #include "peendem/scene/simulation.hpp"
 #include "peendem/spatial/cell_list.hpp"
 #include "peendem/spatial/no_pairs.hpp"
+#include "support/scene_shots.hpp"
 
 using namespace peendem;
 using V3 = Eigen::Vector3d;
@@ -33,22 +34,10 @@ constexpr std::size_t scale_shots = 8;
 constexpr std::size_t scale_shots = 100;
 #endif
 
-constexpr double shot_radius = 0.29e-3;
-const double shot_mass = sphere_mass(shot_radius, 7800.0);
-
-/// Brute-force pair source: every pair, the reference for the cell list.
-struct AllPairs {
-  static constexpr bool needs_pairs = true;
-  std::vector<std::uint32_t> first, second;
-  bool update(const ParticleStore<double>& store) {
-    first.clear();
-    second.clear();
-    for (std::uint32_t i = 0; i < store.size(); ++i)
-      for (std::uint32_t j = i + 1; j < store.size(); ++j) first.push_back(i), second.push_back(j);
-    return true;
-  }
-  [[nodiscard]] PairView pairs() const { return {first.data(), second.data(), first.size()}; }
-};
+using peendem_test::AllPairs;
+using peendem_test::shot_at;
+using peendem_test::shot_mass;
+using peendem_test::shot_radius;
 
 /// Passes an emitter through and keeps what it emitted.
 template <class E>
@@ -65,16 +54,6 @@ struct RecordingEmitter {
   }
   [[nodiscard]] std::size_t shots_emitted() const { return inner.shots_emitted(); }
 };
-
-ScheduledShot<double> shot_at(const V3& position, const V3& velocity, double time = 0) {
-  ScheduledShot<double> s;
-  s.emission_time = time;
-  s.particle.position = position;
-  s.particle.velocity = velocity;
-  s.particle.radius = shot_radius;
-  s.particle.mass = shot_mass;
-  return s;
-}
 
 PairProperties<double> steel_on_steel_wall() {
   return sphere_wall(Material<double>::steel(), shot_radius, shot_mass, Material<double>::steel());

@@ -74,7 +74,12 @@ public:
     // than max_step_log_e between neighbours: e(alpha) steepens without bound where the
     // damping approaches the value at which the rebound vanishes.
     const int coarse_nodes = 64;
-    const double u_max = std::log1p(60.0), max_step_log_e = 0.01;
+    // The continuous-time map serves dt-sampled contacts, whose CoR the scheme misses by
+    // percents; its nodes cost 3072 fine steps each, so it takes a coarser table (CoR within
+    // 4e-4 relative of the Richardson value for e >= 0.2, against 2e-4 at 0.01; it builds in
+    // 0.06 s instead of 0.3 s). The discrete maps stay fine: their CoR is the exact claim.
+    const double u_max = std::log1p(60.0);
+    const double max_step_log_e = steps_per_contact > 0 ? 0.01 : 0.05;
     std::vector<std::pair<double, double>> nodes;  // (alpha, ln e), alpha increasing
     auto valid = [](double e) { return e > 0 && std::isfinite(e); };
     auto refine = [&](auto&& self, double a0, double l0, double a1, double l1, int depth) -> void {

@@ -7,7 +7,9 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <cstdint>
+#include <string>
 #include <unordered_map>
 #include <vector>
 #include <xsimd/xsimd.hpp>
@@ -94,7 +96,13 @@ public:
 
   /// Adds a solid sphere; returns its stable id. Throws on a non-positive or non-finite radius
   /// or mass, or a non-finite position or velocity.
-  id_type add(const ParticleInit<T>& p) {
+  id_type add(const ParticleInit<T>& p) { return add(p, next_id_); }
+
+  /// Adds a particle under a given id (moving a particle between stores keeps its id); throws
+  /// if the id is already here. Later plain adds continue above the largest id seen.
+  id_type add(const ParticleInit<T>& p, id_type new_id) {
+    if (index_of_id_.count(new_id))
+      throw invalid_argument("id", "id = " + std::to_string(new_id) + " is already in the store");
     require_positive("radius", p.radius);
     require_positive("mass", p.mass);
     for (int c = 0; c < 3; ++c) {
@@ -113,10 +121,22 @@ public:
     mass_.push_back(p.mass);
     inverse_inertia_.push_back(T(1) / sphere_moment_of_inertia(p.radius, p.mass));
     material_.push_back(p.material_index);
-    const id_type new_id = next_id_++;
+    next_id_ = std::max(next_id_, new_id + 1);
     id_.push_back(new_id);
     index_of_id_.emplace(new_id, static_cast<std::uint32_t>(i));
     return new_id;
+  }
+
+  /// What particle i is made of and how it moves now (add(init_of(i), id(i)) recreates it).
+  [[nodiscard]] ParticleInit<T> init_of(std::size_t i) const {
+    ParticleInit<T> p;
+    p.position = position[i];
+    p.velocity = velocity[i];
+    p.angular_velocity = angular_velocity[i];
+    p.radius = radius_[i];
+    p.mass = mass_[i];
+    p.material_index = material_[i];
+    return p;
   }
 
   /// Removes the particle at index i by moving the last particle into its place.

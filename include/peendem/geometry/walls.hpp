@@ -38,6 +38,10 @@ public:
   [[nodiscard]] WallContact<T> contact(const Vector3& centre, T radius) const {
     return detail::contact_with_face(centre, radius, normal_, signed_distance(centre), 0);
   }
+  /// Minus contact(centre, radius).overlap, without the contact's other parts.
+  [[nodiscard]] T gap(const Vector3& centre, T radius) const {
+    return signed_distance(centre) - radius;
+  }
 
 private:
   Vector3 point_, normal_;
@@ -172,8 +176,16 @@ public:
     }
     const Vector3 closest = centre.cwiseMax(min_).cwiseMin(max_);
     // Outside, the centre is never on the surface; the fallback normal is never used.
+    // (gap() below computes the same distance alone.)
     return detail::contact_with_point(centre, radius, closest, Vector3(Vector3::UnitZ()),
                                       9 * k[0] + 3 * k[1] + k[2]);
+  }
+
+  /// Minus contact(centre, radius).overlap for a centre outside the box, without the contact's
+  /// other parts (the cheap test the scene's loops run first); for a centre inside, -radius,
+  /// above the true gap but below every threshold >= 0 such a test uses.
+  [[nodiscard]] T gap(const Vector3& centre, T radius) const {
+    return (centre - centre.cwiseMax(min_).cwiseMin(max_)).norm() - radius;
   }
 
 private:

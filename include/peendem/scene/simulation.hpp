@@ -58,6 +58,7 @@
 #include "peendem/emit/emitter.hpp"
 #include "peendem/geometry/walls.hpp"
 #include "peendem/integrate/binary_impact.hpp"
+#include "peendem/integrate/multi_rate.hpp"
 #include "peendem/observe/events.hpp"
 #include "peendem/restitution/impact_info.hpp"
 #include "peendem/restitution/spot_counter.hpp"
@@ -93,6 +94,10 @@ struct SceneSettings {
   /// prescribed one at any dt. The scene then holds the shot on that trajectory at its own
   /// step boundaries. 0: every contact is sampled by dt (as EDEM and LIGGGHTS do).
   int resolved_steps_per_contact = 64;
+  /// Multi-rate stepping (integrate/multi_rate.hpp): shots that cannot touch anything within a
+  /// macro step of substeps * time_step fly it in one exact ballistic step; the others take
+  /// the fine steps. Off (substeps = 0) by default.
+  MultiRate<T> multi_rate{};
 };
 
 /// Kinetic-energy ledger of the scene (J); see the header comment.
@@ -142,6 +147,7 @@ struct ContactEpisode {
   std::uint64_t last_step = 0;  ///< step of the last evaluation that found overlap
   std::uint32_t steps_in_contact = 0;
   std::uint32_t index_i = 0, index_j = 0;  ///< particle indices at the last evaluation
+  std::uint64_t id_i = 0, id_j = 0;        ///< and the particles' ids
   Vector3 force_i = Vector3::Zero();       ///< on i (j receives minus it), last evaluation
   Vector3 torque_i = Vector3::Zero(), torque_j = Vector3::Zero();
   Extra extra{};
@@ -231,19 +237,30 @@ public:
                                              " must be below domain_upper = " +
                                              detail::format_value(settings.domain_upper[c]));
     }
+    settings.multi_rate.validate();
     if constexpr (counts_spots) spots_ = SpotCounter<T>(settings.influence_radius);
     has_gravity_ = settings.gravity.squaredNorm() > T(0);
   }
 
-  /// Advances the scene by one time step dt.
+  /// Advances the scene by one step: dt, or with multi-rate stepping one macro step of
+  /// multi_rate.substeps fine steps.
   void step() {
+    if (settings_.multi_rate.enabled()) macro_step();
+    else fine_step(true);
+  }
+
+private:
+  /// One step dt of the shots in the particle store (all shots, unless multi-rate stepping
+  /// keeps the free ones in the ballistic store).
+  void fine_step(bool emit_now) {
     const T dt = settings_.time_step;
     kick(dt / 2);
     drift(dt);
     ++steps_;
     time_ = start_time_ + T(steps_) * dt;  // no drift of the clock over long runs
     follow_resolved_contacts();
-    emit();
+    if (emit_now) take_emitted(time_);
+    enter_pending();
     remove_outside();
     pairs_.update(store_);
     evaluate_forces();
@@ -252,17 +269,51 @@ public:
     if (settings_.resolved_steps_per_contact > 0)
       std::visit([&](const auto& wall) { resolve_new_target_contacts(wall); }, settings_.target);
     particle_steps_ += store_.size();
+    fine_particle_steps_ += store_.size();
+    std::apply([&](auto&... o) { (notify_step(o), ...); }, observers_);
   }
+
+public:
 
   /// Steps until a stop condition holds; `callback(const Simulation&)` runs after each step
   /// and may return false to stop.
+  ///
+  /// Observers with `on_step(const Simulation&)` are called after every step (run-time guards
+  /// live there, observe/stability_guard.hpp); when a step or a callback throws, observers with
+  /// `flush()` are flushed before the exception leaves run(), so what was recorded is kept.
   template <class Callback = detail::NoStepCallback>
   StopReason run(const StopConditions<T>& stop, Callback&& callback = {}) {
+    try {
+      return run_steps(stop, callback);
+    } catch (...) {
+      flush_observers();
+      throw;
+    }
+  }
+
+  /// Calls `flush()` on every observer that has one.
+  void flush_observers() {
+    std::apply([](auto&... o) { (flush_one(o), ...); }, observers_);
+  }
+
+private:
+  template <class O>
+  static void flush_one(O& o) {
+    if constexpr (requires { o.flush(); }) o.flush();
+  }
+  template <class O>
+  void notify_step(O& o) const {
+    if constexpr (requires { o.on_step(*this); }) o.on_step(*this);
+  }
+
+  template <class Callback>
+  StopReason run_steps(const StopConditions<T>& stop, Callback& callback) {
     for (std::uint64_t k = 0;; ++k) {
       if (time_ >= stop.simulated_time) return StopReason::simulated_time;
       if (shots_emitted_ >= stop.shots_emitted) return StopReason::shots_emitted;
       if (target_impacts_ >= stop.target_impacts) return StopReason::target_impacts;
-      if (stop.drained && shots_emitted_ >= settings_.shot_limit && store_.empty())
+      if (stop.drained && shots_emitted_ >= settings_.shot_limit && store_.empty() &&
+          ballistic_.empty())
         return StopReason::drained;
       if (k >= stop.steps) return StopReason::steps;
       step();
@@ -273,6 +324,8 @@ public:
       }
     }
   }
+
+public:
 
   [[nodiscard]] T time() const noexcept { return time_; }
   [[nodiscard]] std::uint64_t steps() const noexcept { return steps_; }
@@ -288,7 +341,20 @@ public:
   /// Resolved contacts handed back to dt-sampling because another shot came into reach.
   [[nodiscard]] std::size_t aborted_resolved_contacts() const noexcept { return aborted_resolved_; }
   [[nodiscard]] const SceneSettings<T>& settings() const noexcept { return settings_; }
+  /// The shots that take the fine step: all shots, unless multi-rate stepping is on.
   [[nodiscard]] const ParticleStore<T>& particles() const noexcept { return store_; }
+  /// With multi-rate stepping, the shots in free flight over the current macro step (their
+  /// state is at time()); empty otherwise.
+  [[nodiscard]] const ParticleStore<T>& ballistic_particles() const noexcept { return ballistic_; }
+  /// Shots in the scene now.
+  [[nodiscard]] std::size_t shots_in_flight() const noexcept {
+    return store_.size() + ballistic_.size();
+  }
+  /// Sum over fine steps of the shots that took them (with multi-rate stepping, less than
+  /// particle_steps(), which counts every shot at every fine step).
+  [[nodiscard]] std::uint64_t fine_particle_steps() const noexcept { return fine_particle_steps_; }
+  /// Emitted shots that had to wait at the nozzle because a shot was in their place.
+  [[nodiscard]] std::size_t deferred_emissions() const noexcept { return deferred_emissions_; }
   /// Mutable access for users who drive the scene; changing positions is their responsibility.
   [[nodiscard]] ParticleStore<T>& particles() noexcept { return store_; }
   [[nodiscard]] EmitterT& emitter() noexcept { return emitter_; }
@@ -316,18 +382,28 @@ public:
   }
   [[nodiscard]] const spot_storage& spot_counter() const noexcept { return spots_; }
 
+  /// The deepest contact of the last force evaluation: overlap / radius (of the smaller shot
+  /// for a shot-shot contact; 0 when nothing touched) and the id of a shot in it.
+  struct DeepestContact {
+    T overlap_fraction = T(0);
+    id_type shot_id = 0;
+  };
+  [[nodiscard]] const DeepestContact& deepest_contact() const noexcept { return deepest_; }
+
   /// Translational plus rotational kinetic energy of all shots (J).
   [[nodiscard]] T kinetic_energy() const noexcept {
     T sum = T(0);
-    for (std::size_t i = 0; i < store_.size(); ++i) sum += kinetic_energy_of(i);
+    for (std::size_t i = 0; i < store_.size(); ++i) sum += kinetic_energy_of(store_, i);
+    for (std::size_t i = 0; i < ballistic_.size(); ++i) sum += kinetic_energy_of(ballistic_, i);
     return sum;
   }
 
 private:
-  T kinetic_energy_of(std::size_t i) const noexcept {
-    return T(0.5) * store_.mass(i) * store_.velocity[i].squaredNorm() +
-           T(0.5) * store_.angular_velocity[i].squaredNorm() / store_.inverse_inertia(i);
+  static T kinetic_energy_of(const ParticleStore<T>& s, std::size_t i) noexcept {
+    return T(0.5) * s.mass(i) * s.velocity[i].squaredNorm() +
+           T(0.5) * s.angular_velocity[i].squaredNorm() / s.inverse_inertia(i);
   }
+  T kinetic_energy_of(std::size_t i) const noexcept { return kinetic_energy_of(store_, i); }
 
   /// Books each contact's and gravity's share of this kick's kinetic-energy change, then kicks.
   void kick(T h) {
@@ -380,28 +456,18 @@ private:
     }
   }
 
-  void emit() {
-    emitter_.emit_until(time_, [&](const ParticleInit<T>& p, T) {
-      if (shots_emitted_ >= settings_.shot_limit) return;
-      ++shots_emitted_;
-      const std::size_t i = store_.size();
-      store_.add(p);
-      energy_.emitted += kinetic_energy_of(i);
-    });
-  }
-
   void remove_outside() {
     for (std::size_t i = store_.size(); i-- > 0;) {
-      const auto x = store_.position[i];
-      bool inside = true;
-      for (int c = 0; c < 3; ++c)
-        inside = inside && x[c] >= settings_.domain_lower[c] && x[c] <= settings_.domain_upper[c];
-      if (inside) continue;
+      if (inside_domain(Vector3(store_.position[i]))) continue;
       energy_.removed += kinetic_energy_of(i);
       ++shots_removed_;
       resolved_.erase(store_.id(i));  // (a shot on a resolved contact is at the target)
       store_.remove_at(i);  // an open contact of this shot ends at this step's evaluation
     }
+  }
+
+  void note_overlap(T fraction, id_type id) noexcept {
+    if (!(fraction <= deepest_.overlap_fraction)) deepest_ = {fraction, id};  // NaN wins too
   }
 
   static ContactKinematics<T> kinematics(T overlap, const Vector3& n, const Vector3& v) {
@@ -410,6 +476,7 @@ private:
 
   void evaluate_forces() {
     store_.clear_forces();
+    deepest_ = {};
     const std::size_t n = store_.size();
     if (has_gravity_)
       for (std::size_t i = 0; i < n; ++i) store_.force.set(i, store_.mass(i) * settings_.gravity);
@@ -430,6 +497,7 @@ private:
         const T dist = std::sqrt(dist2);
         const Vector3 nij = dist > T(0) ? Vector3(d / dist) : Vector3(Vector3::UnitZ());
         const T overlap = reach - dist;
+        note_overlap(overlap / std::min(store_.radius(i), store_.radius(j)), store_.id(i));
         const T arm_i = store_.radius(i) - overlap / 2, arm_j = store_.radius(j) - overlap / 2;
         const Vector3 wi = store_.angular_velocity[i], wj = store_.angular_velocity[j];
         const Vector3 v_rel = Vector3(store_.velocity[i] - store_.velocity[j]) -
@@ -452,6 +520,8 @@ private:
         ++e.steps_in_contact;
         e.index_i = i;
         e.index_j = j;
+        e.id_i = id_i;
+        e.id_j = id_j;
         e.force_i = force;
         e.torque_i = -arm_i * nxft;
         e.torque_j = -arm_j * nxft;
@@ -467,9 +537,20 @@ private:
     if (keep) wall_contacts_.resize(n);
     for (std::size_t i = 0; i < n; ++i) {
       const T radius = store_.radius(i);
-      const WallContact<T> contact = wall.contact(Vector3(store_.position[i]), radius);
+      const Vector3 centre = store_.position[i];
+      if constexpr (requires { wall.gap(centre, radius); }) {
+        // Far from the wall (beyond what this step's approach could close): no contact, and
+        // no resolved contact can start (normal zero: no approach).
+        const T gap = wall.gap(centre, radius);
+        if (gap > T(2) * dt * store_.velocity[i].norm()) {
+          if (keep) wall_contacts_[i] = WallContact<T>{-gap, Vector3::Zero(), centre, 0};
+          continue;
+        }
+      }
+      const WallContact<T> contact = wall.contact(centre, radius);
       if (keep) wall_contacts_[i] = contact;  // positions do not change before the next drift
       if (!contact.touching()) continue;
+      note_overlap(contact.overlap / radius, store_.id(i));
       if (!resolved_.empty() && resolved_.count(store_.id(i))) continue;  // on its trajectory
       const Vector3& normal = contact.normal;
       const T arm = radius - contact.overlap / 2;
@@ -490,6 +571,7 @@ private:
       e.last_step = steps_;
       ++e.steps_in_contact;
       e.index_i = std::uint32_t(i);
+      e.id_i = store_.id(i);
       e.force_i = force;
       e.torque_i = torque;
     }
@@ -533,6 +615,317 @@ private:
     r.normal_restitution = restitution_.normal(info);
     r.tangential_restitution = restitution_.tangential(info);
     return r;
+  }
+
+
+  // ---- multi-rate stepping (integrate/multi_rate.hpp) --------------------------------------
+
+  /// One macro step: sort the shots into free (ballistic store) and active (particle store),
+  /// fly the free ones in one exact step, step the active ones finely, then remove the free
+  /// shots that left the domain and add the shots emitted meanwhile as free ones.
+  void macro_step() {
+    const int substeps = settings_.multi_rate.substeps;
+    const T dt = settings_.time_step;
+    const T h = T(substeps) * dt;
+    take_emitted(time_ + h);
+    const T v_cap = sort_active(h);
+    for (std::size_t i = 0; i < ballistic_.size(); ++i) {
+      Vector3 x = ballistic_.position[i], v = ballistic_.velocity[i];
+      energy_.gravity_work += ballistic_.mass(i) * ballistic_advance(x, v, settings_.gravity, h);
+      ballistic_.position.set(i, x);
+      ballistic_.velocity.set(i, v);
+    }
+    const std::uint64_t end = steps_ + std::uint64_t(substeps);
+    while (steps_ < end) {
+      if (store_.empty() && target_.empty() && resolved_.empty() && open_shot_contacts() == 0 &&
+          pending_.empty()) {
+        steps_ = end;  // nobody needs the fine step
+        time_ = start_time_ + T(steps_) * dt;
+        break;
+      }
+      fine_step(false);
+    }
+    check_speed_cap(v_cap);
+    for (std::size_t i = ballistic_.size(); i-- > 0;) {
+      if (inside_domain(Vector3(ballistic_.position[i]))) continue;
+      energy_.removed += kinetic_energy_of(ballistic_, i);
+      ++shots_removed_;
+      ballistic_.remove_at(i);
+    }
+    particle_steps_ += std::uint64_t(substeps) * ballistic_.size();
+    if (store_.empty()) std::apply([&](auto&... o) { (notify_step(o), ...); }, observers_);
+  }
+
+  /// A shot the emitter handed out that has not entered yet.
+  struct PendingShot {
+    ParticleInit<T> init;  ///< state at time `state_time`
+    T state_time;
+    T emission_time;       ///< it enters at the end of the step containing this time
+    id_type id;
+
+    [[nodiscard]] ParticleInit<T> at(T time, const Vector3& gravity) const {
+      ParticleInit<T> p = init;
+      ballistic_advance(p.position, p.velocity, gravity, time - state_time);
+      return p;
+    }
+  };
+
+  /// Takes the shots the emitter emits until `until` (with multi-rate stepping: the coming
+  /// macro step's end); they enter the particle store in enter_pending.
+  void take_emitted(T until) {
+    emitter_.emit_until(until, [&](const ParticleInit<T>& p, T emission_time) {
+      if (shots_emitted_ >= settings_.shot_limit) return;
+      ++shots_emitted_;
+      pending_.push_back({p, until, emission_time, next_shot_id_++});
+    });
+  }
+
+  /// Adds the pending shots emitted by now, each where free flight from its emission puts it.
+  /// A shot that would overlap a shot already there (one flying back to the nozzle) waits at
+  /// its emission point and enters the first step it is clear, as a DEM factory places
+  /// particles without overlap; deferred_emissions() counts the waits.
+  void enter_pending() {
+    std::size_t kept = 0;
+    for (std::size_t k = 0; k < pending_.size(); ++k) {
+      PendingShot& p = pending_[k];
+      if (p.emission_time > time_ || !try_enter(p)) pending_[kept++] = p;
+    }
+    pending_.resize(kept);
+  }
+
+  bool try_enter(PendingShot& p) {
+    const ParticleInit<T> now = p.at(time_, settings_.gravity);
+    for (std::size_t j = 0; j < store_.size(); ++j) {
+      const T reach = now.radius + store_.radius(j);
+      if ((now.position - Vector3(store_.position[j])).squaredNorm() < reach * reach) {
+        p.init = p.at(p.emission_time, settings_.gravity);  // back to its emission point
+        p.state_time = p.emission_time = time_;
+        ++deferred_emissions_;
+        return false;
+      }
+    }
+    const std::size_t i = store_.size();
+    store_.add(now, p.id);
+    store_.force.set(i, store_.mass(i) * settings_.gravity);  // as an evaluation would give
+    energy_.emitted += kinetic_energy_of(i);
+    return true;
+  }
+
+  /// Moves shots between the stores for the coming macro step of length h (see the header of
+  /// integrate/multi_rate.hpp); returns v_cap.
+  T sort_active(T h) {
+    const std::size_t na = store_.size(), n = na + ballistic_.size();
+    const MultiRate<T>& mr = settings_.multi_rate;
+    const T g = settings_.gravity.norm();
+    // Unified index u: [0, na) the particle store, [na, n) the ballistic store.
+    const auto store_of = [&](std::size_t u) -> const ParticleStore<T>& {
+      return u < na ? store_ : ballistic_;
+    };
+    const auto local = [&](std::size_t u) { return u < na ? u : u - na; };
+    T v_max = T(0);
+    speed_.resize(n);
+    for (std::size_t u = 0; u < n; ++u) {
+      speed_[u] = store_of(u).velocity[local(u)].norm();
+      v_max = std::max(v_max, speed_[u]);
+    }
+    for (const PendingShot& p : pending_) v_max = std::max(v_max, p.init.velocity.norm());
+    const T v_cap = mr.speed_margin * v_max;
+    own_reach_.resize(n);
+    cap_reach_.resize(n);
+    for (std::size_t u = 0; u < n; ++u) {
+      const T margin = mr.gap_margin_fraction_of_radius * store_of(u).radius(local(u));
+      own_reach_[u] = reach_bound(speed_[u], g, h, margin);
+      cap_reach_[u] = reach_bound(v_cap, g, h, margin);
+    }
+    active_.assign(n, 0);
+    // Open contacts keep their shots active (index_of gives na for a shot no longer here).
+    const auto keep = [&](id_type id) {
+      if (const std::size_t i = store_.index_of(id); i < na) active_[i] = 1;
+    };
+    for (const auto& [id, e] : target_) keep(id);
+    for (const auto& [id, c] : resolved_) keep(id);
+    if constexpr (has_shot_shot)
+      for (const auto& [key, e] : shot_) {
+        keep(key.lo);
+        keep(key.hi);
+      }
+    // Within reach of a shot emitted during the macro step: its path from the emission
+    // point to where it is at the step's end.
+    const T end = time_ + h;
+    for (const PendingShot& p : pending_) {
+      const Vector3 a = p.at(std::max(p.emission_time, time_), settings_.gravity).position;
+      const Vector3 b = p.at(end, settings_.gravity).position;
+      const T slack = p.init.radius + T(0.5) * g * h * h;
+      for (std::size_t u = 0; u < n; ++u) {
+        if (active_[u]) continue;
+        const auto& s = store_of(u);
+        const std::size_t i = local(u);
+        const T gap = segment_distance(Vector3(s.position[i]), a, b) - s.radius(i) - slack;
+        if (!(gap > own_reach_[u])) active_[u] = 1;
+      }
+    }
+    // Within reach of the target.
+    std::visit(
+        [&](const auto& wall) {
+          for (std::size_t u = 0; u < n; ++u) {
+            if (active_[u]) continue;
+            const auto& s = store_of(u);
+            const std::size_t i = local(u);
+            const T gap = wall_gap(wall, Vector3(s.position[i]), s.radius(i));
+            if (!(gap > own_reach_[u])) active_[u] = 1;  // NaN: active, the guards see it
+          }
+        },
+        settings_.target);
+    if constexpr (has_shot_shot) activate_close_pairs(n, store_of, local, h);
+    // Moves: free shots out of the particle store, active ones into it.
+    std::vector<ParticleInit<T>>& moving = moving_;
+    moving_ids_.clear();
+    moving.clear();
+    for (std::size_t u = n; u-- > na;)
+      if (active_[u]) {
+        moving.push_back(ballistic_.init_of(u - na));
+        moving_ids_.push_back(ballistic_.id(u - na));
+        ballistic_.remove_at(u - na);
+      }
+    for (std::size_t i = na; i-- > 0;)
+      if (!active_[i]) {
+        ballistic_.add(store_.init_of(i), store_.id(i));
+        store_.remove_at(i);
+      }
+    for (std::size_t k = 0; k < moving.size(); ++k) {
+      const std::size_t i = store_.size();
+      store_.add(moving[k], moving_ids_[k]);
+      store_.force.set(i, store_.mass(i) * settings_.gravity);  // the last evaluation's force
+    }
+    // Indices changed: the open contacts' energy shares (kick) need the new ones.
+    for (auto& [id, e] : target_) e.index_i = std::uint32_t(store_.index_of(e.id_i));
+    if constexpr (has_shot_shot)
+      for (auto& [key, e] : shot_) {
+        e.index_i = std::uint32_t(store_.index_of(e.id_i));
+        e.index_j = std::uint32_t(store_.index_of(e.id_j));
+      }
+    return v_cap;
+  }
+
+  /// Marks both shots of every pair that could touch within the macro step, closed over
+  /// chains. Candidates by sweep and prune along the axis of widest spread, with every shot's
+  /// widest bound (cap_reach_); then the exact rule with the bound each shot has.
+  template <class StoreOf, class Local>
+  void activate_close_pairs(std::size_t n, const StoreOf& store_of, const Local& local, T h) {
+    if (n < 2) return;
+    position_.resize(n);
+    Vector3 sum = Vector3::Zero(), sum2 = Vector3::Zero();
+    for (std::size_t u = 0; u < n; ++u) {
+      position_[u] = store_of(u).position[local(u)];
+      sum += position_[u];
+      sum2 += position_[u].cwiseAbs2();
+    }
+    int axis = 0;  // of largest variance: the intervals overlap least along it
+    (sum2 - sum.cwiseAbs2() / T(n)).maxCoeff(&axis);
+    // Sweep and prune: each shot's interval [x - w, x + w] along the axis, w = r + cap reach;
+    // sorted by lower end; a pair whose intervals overlap is tested on the other axes, then
+    // by its distance.
+    order_.resize(n);
+    for (std::size_t u = 0; u < n; ++u) {
+      const T w = store_of(u).radius(local(u)) + cap_reach_[u];
+      order_[u] = {position_[u][axis] - w, std::uint32_t(u)};
+    }
+    std::sort(order_.begin(), order_.end());
+    sweep_.resize(n);
+    for (std::size_t a = 0; a < n; ++a) {
+      const std::uint32_t u = order_[a].second;
+      const T r = store_of(u).radius(local(u));
+      sweep_[a] = {position_[u], r, cap_reach_[u], u};
+    }
+    const int axis_b = (axis + 1) % 3, axis_c = (axis + 2) % 3;
+    close_pairs_.clear();
+    for (std::size_t a = 0; a < n; ++a) {
+      const SweepEntry& p = sweep_[a];
+      const T hi = p.x[axis] + p.radius + p.cap_reach;
+      for (std::size_t b = a + 1; b < n && order_[b].first <= hi; ++b) {
+        const SweepEntry& q = sweep_[b];
+        const T limit = p.radius + q.radius + p.cap_reach + q.cap_reach;
+        const Vector3 dx = p.x - q.x;
+        if (std::abs(dx[axis_b]) > limit || std::abs(dx[axis_c]) > limit) continue;
+        const T gap = dx.norm() - p.radius - q.radius;
+        if (gap > p.cap_reach + q.cap_reach) continue;
+        const std::uint32_t u = p.u, w = q.u;
+        // Both free: their relative motion is exactly linear (gravity cancels), so the gap
+        // they can close is the approach along the relative path within h.
+        const Vector3 dv = Vector3(store_of(u).velocity[local(u)]) - Vector3(store_of(w).velocity[local(w)]);
+        const T margin = own_reach_[u] - speed_[u] * h + own_reach_[w] - speed_[w] * h;
+        close_pairs_.push_back(
+            {gap, closest_approach(dx, dv, h) - p.radius - q.radius - margin, u, w});
+      }
+    }
+    for (bool changed = true; changed;) {
+      changed = false;
+      for (const ClosePair& p : close_pairs_) {
+        if (active_[p.u] && active_[p.w]) continue;
+        const bool touch = active_[p.u] || active_[p.w]
+                               ? !(p.gap > (active_[p.u] ? cap_reach_[p.u] : own_reach_[p.u]) +
+                                               (active_[p.w] ? cap_reach_[p.w] : own_reach_[p.w]))
+                               : !(p.free_gap > T(0));
+        if (touch) {
+          active_[p.u] = active_[p.w] = 1;
+          changed = true;
+        }
+      }
+    }
+  }
+
+  /// The bound of active shots assumed no shot outruns v_cap within the macro step.
+  void check_speed_cap(T v_cap) const {
+    for (std::size_t i = 0; i < store_.size(); ++i) {
+      const T speed = store_.velocity[i].norm();
+      if (!(speed <= v_cap))
+        throw simulation_error(
+            "multi-rate stepping: shot " + std::to_string(store_.id(i)) + " at step " +
+            std::to_string(steps_) + " (t = " + detail::format_value(time_) +
+            " s) has speed " + detail::format_value(speed) + " m/s above the macro step's cap " +
+            detail::format_value(v_cap) +
+            " m/s (multi_rate.speed_margin times the fastest shot); raise speed_margin");
+    }
+  }
+
+  /// The gap between a sphere and the wall (minus the overlap), by the wall's cheap test if it
+  /// has one.
+  template <class Wall>
+  static T wall_gap(const Wall& wall, const Vector3& centre, T radius) {
+    if constexpr (requires { wall.gap(centre, radius); }) return wall.gap(centre, radius);
+    else return -wall.contact(centre, radius).overlap;
+  }
+
+  static T segment_distance(const Vector3& x, const Vector3& a, const Vector3& b) noexcept {
+    const Vector3 ab = b - a;
+    const T length2 = ab.squaredNorm();
+    const T t = length2 > T(0) ? std::clamp((x - a).dot(ab) / length2, T(0), T(1)) : T(0);
+    return (x - (a + t * ab)).norm();
+  }
+
+  bool inside_domain(const Vector3& x) const noexcept {
+    bool inside = true;
+    for (int c = 0; c < 3; ++c)
+      inside = inside && x[c] >= settings_.domain_lower[c] && x[c] <= settings_.domain_upper[c];
+    return inside;
+  }
+
+  struct SweepEntry {
+    Vector3 x;
+    T radius, cap_reach;
+    std::uint32_t u;
+  };
+  struct ClosePair {
+    T gap;       ///< now
+    T free_gap;  ///< smallest within the macro step if both fly free (margins taken off)
+    std::uint32_t u, w;
+  };
+
+  /// Smallest |dx + t dv| over t in [0, h].
+  static T closest_approach(const Vector3& dx, const Vector3& dv, T h) noexcept {
+    const T dv2 = dv.squaredNorm();
+    const T t = dv2 > T(0) ? std::clamp(-dx.dot(dv) / dv2, T(0), h) : T(0);
+    return (dx + t * dv).norm();
   }
 
   // ---- resolved shot-target contacts -------------------------------------------------------
@@ -784,6 +1177,19 @@ private:
   [[no_unique_address]] observer_storage observers_;
   [[no_unique_address]] spot_storage spots_{};
   ParticleStore<T> store_;
+  ParticleStore<T> ballistic_;  ///< multi-rate stepping: the free shots (else empty)
+  std::vector<T> speed_, own_reach_, cap_reach_;
+  std::vector<unsigned char> active_;
+  std::vector<Vector3> position_;
+  std::vector<std::pair<T, std::uint32_t>> order_;
+  std::vector<ClosePair> close_pairs_;
+  std::vector<SweepEntry> sweep_;
+  std::vector<ParticleInit<T>> moving_;
+  std::vector<id_type> moving_ids_;
+  id_type next_shot_id_ = 0;
+  std::vector<PendingShot> pending_;
+  std::size_t deferred_emissions_ = 0;
+  std::uint64_t fine_particle_steps_ = 0;
   target_contact_storage target_;
   std::unordered_map<id_type, ResolvedContactState> resolved_;
   std::vector<id_type> released_, aborted_;
@@ -796,6 +1202,7 @@ private:
   [[no_unique_address]] std::conditional_t<has_shot_shot, std::vector<detail::PairIdKey>,
                                            detail::Empty<2>> ended_pairs_{};
   EnergyLedger<T> energy_;
+  DeepestContact deepest_{};
   T start_time_ = T(0);
   T time_ = T(0);
   std::uint64_t steps_ = 0;

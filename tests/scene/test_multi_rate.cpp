@@ -1,0 +1,220 @@
+// Multi-rate stepping (integrate/multi_rate.hpp, SceneSettings::multi_rate): free shots fly
+// macro steps ballistically, the rest take the fine step. Checked against fixed stepping of the
+// same scene: impacts of a free stream at the same times and velocities, a collision across
+// many macro steps with the same outcome, the kinetic-energy ledger, determinism, shots that
+// must wait at the nozzle, the speed cap's diagnostic, and the settings' ranges.
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <map>
+#include <sstream>
+#include <string>
+
+#include "peendem/emit/circular_nozzle.hpp"
+#include "peendem/emit/shot_list.hpp"
+#include "peendem/observe/impact_log.hpp"
+#include "peendem/observe/statistics.hpp"
+#include "peendem/restitution/fixed.hpp"
+#include "peendem/restitution/impact_count_table.hpp"
+#include "peendem/scene/simulation.hpp"
+#include "peendem/spatial/cell_list.hpp"
+#include "peendem/spatial/no_pairs.hpp"
+#include "support/invalid_argument.hpp"
+#include "support/scene_shots.hpp"
+
+using namespace peendem;
+using peendem_test::AllPairs;
+using peendem_test::shot_at;
+using peendem_test::shot_mass;
+using peendem_test::shot_radius;
+using V3 = Eigen::Vector3d;
+
+namespace {
+
+#ifdef PEENDEM_SANITIZE
+constexpr std::size_t scale_shots = 10;
+#else
+constexpr std::size_t scale_shots = 150;
+#endif
+
+const double rayleigh = rayleigh_time_step(shot_radius, Material<double>::steel());
+
+SceneSettings<double> nozzle_settings(std::size_t shots, int substeps) {
+  SceneSettings<double> s;
+  s.time_step = 0.2 * rayleigh;
+  s.target = Rectangle<double>(V3::Zero(), V3::UnitZ(), V3::UnitX(), 15e-3, 15e-3);
+  s.domain_lower = V3(-30e-3, -30e-3, -1e-3);
+  s.domain_upper = V3(30e-3, 30e-3, 21e-3);
+  s.shot_limit = shots;
+  s.multi_rate.substeps = substeps;
+  return s;
+}
+
+/// The impact log of a free stream (no shot-shot contacts), by shot id.
+std::map<std::uint64_t, TargetImpact<double>> free_stream(int substeps) {
+  auto p = paper_nozzle_parameters<double>(100.0, 60.0);
+  p.seed = 4;
+  Simulation sim(nozzle_settings(scale_shots, substeps), HertzMindlinExact{},
+                 FixedRestitution<double>(0.4), NoPairs{}, CircularNozzle<double>(p),
+                 ImpactLog<double>{});
+  CHECK(sim.run({}) == StopReason::drained);
+  std::map<std::uint64_t, TargetImpact<double>> by_id;
+  for (const auto& r : sim.observer<ImpactLog<double>>().records()) by_id[r.shot_id] = r;
+  return by_id;
+}
+
+}  // namespace
+
+TEST_CASE("a free stream: the same impacts as fixed stepping, at the emitted velocity") {
+  const auto fixed = free_stream(0);
+  for (int substeps : {2, 16, 64}) {
+    CAPTURE(substeps);
+    const auto multi = free_stream(substeps);
+    REQUIRE(fixed.size() == scale_shots);
+    REQUIRE(multi.size() == fixed.size());
+    for (const auto& [id, f] : fixed) {
+      const auto& m = multi.at(id);
+      CHECK(m.velocity == f.velocity);  // free flight leaves it exactly as emitted
+      CHECK(std::abs(m.time - f.time) <= 1e-12 * f.time);
+      CHECK((m.point - f.point).norm() <= 1e-12);
+      CHECK((m.rebound_velocity - f.rebound_velocity).norm() <= 1e-9 * f.impact_speed);
+      CHECK(m.peak_normal_force == doctest::Approx(f.peak_normal_force).epsilon(1e-9));
+    }
+  }
+}
+
+TEST_CASE("a collision many macro steps ahead has the outcome of fixed stepping") {
+  // A shot at 100 m/s runs into a resting one 3 mm away, far above the target; one macro step
+  // (64 fine steps) is 0.4 mm of its flight.
+  const auto run = [](int substeps) {
+    ShotList<double> list({shot_at(V3(0, 0, 5e-3), V3(100, 0, 0)),
+                           shot_at(V3(3e-3, 1e-4, 5e-3), V3::Zero())});
+    auto s = nozzle_settings(2, substeps);
+    s.shot_limit = 2;
+    Simulation sim(s, HertzMindlinExact{}, FixedRestitution<double>(0.4), AllPairs{},
+                   std::move(list), CollisionCounter{});
+    sim.run({.simulated_time = 60e-6});
+    REQUIRE(sim.observer<CollisionCounter>().shot_shot == 1);
+    std::map<std::uint64_t, V3> velocity;
+    const auto& view = sim;
+    for (const ParticleStore<double>* store : {&view.particles(), &view.ballistic_particles()})
+      for (std::size_t i = 0; i < store->size(); ++i) velocity[store->id(i)] = store->velocity[i];
+    return velocity;
+  };
+  const auto fixed = run(0), multi = run(64);
+  REQUIRE(fixed.size() == 2);
+  REQUIRE(multi.size() == 2);
+  CHECK(fixed.at(1).x() > 10);  // the resting shot was struck
+  for (std::uint64_t id : {0, 1}) CHECK((multi.at(id) - fixed.at(id)).norm() <= 1e-9 * 100);
+}
+
+TEST_CASE("multi-rate: kinetic energy in = out + dissipated, with all contact kinds") {
+  auto p = paper_nozzle_parameters<double>(100.0, 75.0);
+  p.seed = 11;
+  p.inner_diameter = 2.5e-3;  // a narrow jet: shot-shot contacts and repeated impacts
+  p.gravity = V3(0, 0, -9.81);
+  auto settings = nozzle_settings(scale_shots, 16);
+  settings.gravity = p.gravity;
+  settings.shot_target_friction = settings.shot_shot_friction = 0.3;
+  Simulation sim(settings, HertzMindlinExact{}, ImpactCountTable<double>{},
+                 HashedCellList<double>(0.1 * shot_radius), CircularNozzle<double>(p),
+                 EnergyDissipation<double>{}, CollisionCounter{});
+  double worst = 0;
+  std::size_t checks = 0;
+  sim.run({}, [&](const auto& s) {
+    const auto& ledger = s.energy();
+    if (ledger.emitted == 0) return;
+    worst = std::max(worst, std::abs(s.kinetic_energy() - ledger.expected_kinetic_energy()) /
+                                ledger.emitted);
+    ++checks;
+  });
+  const auto& ledger = sim.energy();
+  CHECK(checks > 10);
+  CHECK(worst <= 1e-9);
+  CHECK(sim.shots_in_flight() == 0);
+  CHECK(sim.shots_emitted() == scale_shots);
+  CHECK(sim.observer<CollisionCounter>().shot_shot > 0);
+  CHECK(sim.observer<EnergyDissipation<double>>().shot_target ==
+        doctest::Approx(-ledger.shot_target_work).epsilon(1e-12));
+  CHECK(ledger.gravity_work != 0);
+  // Most shot-steps are free flight: far fewer fine steps than shots x steps.
+  CHECK(sim.fine_particle_steps() * 4 < sim.particle_steps());
+}
+
+TEST_CASE("multi-rate: the same seed gives a byte-identical impact log") {
+  const auto run = [](std::uint64_t seed) {
+    auto p = paper_nozzle_parameters<double>(100.0, 90.0);
+    p.seed = seed;
+    auto settings = nozzle_settings(scale_shots, 32);
+    settings.shot_target_friction = 0.3;
+    Simulation sim(settings, HertzMindlinExact{}, ImpactCountTable<double>{},
+                   HashedCellList<double>(0.1 * shot_radius), CircularNozzle<double>(p),
+                   ImpactLog<double>{}, CollisionCounter{});
+    sim.run({});
+    std::ostringstream out;
+    sim.observer<ImpactLog<double>>().write_csv(out);
+    out << sim.observer<CollisionCounter>().shot_shot << '\n';
+    return out.str();
+  };
+  const std::string a = run(5), b = run(5), c = run(6);
+  CHECK(a.size() > ImpactLog<double>::csv_header().size() + 100);
+  CHECK(a == b);
+  CHECK(a != c);
+}
+
+TEST_CASE("a shot emitted into the place of another waits there until it is clear") {
+  for (int substeps : {0, 16}) {
+    CAPTURE(substeps);
+    // The first shot drifts away at 1 m/s; the second is emitted 1 us later at the same place.
+    const V3 at(0, 0, 5e-3);
+    ShotList<double> list({shot_at(at, V3(1, 0, 0)), shot_at(at, V3(0, 0, -100), 1e-6)});
+    auto s = nozzle_settings(2, substeps);
+    Simulation sim(s, HertzMindlinExact{}, FixedRestitution<double>(0.4), AllPairs{},
+                   std::move(list), CollisionCounter{}, ImpactLog<double>{});
+    sim.run({.simulated_time = 1e-3});
+    CHECK(sim.deferred_emissions() > 0);
+    CHECK(sim.observer<CollisionCounter>().shot_shot == 0);
+    const auto& log = sim.observer<ImpactLog<double>>().records();
+    REQUIRE(log.size() == 1);
+    CHECK(log[0].shot_id == 1);
+    CHECK(log[0].velocity == V3(0, 0, -100));
+    // It entered once the first had moved a diameter away: 2 r / (1 m/s) after t = 0.
+    const double entered = log[0].time - (5e-3 - shot_radius) / 100;
+    CHECK(entered == doctest::Approx(2 * shot_radius / 1.0).epsilon(2e-3));
+  }
+}
+
+TEST_CASE("a shot struck above the speed cap stops the run with a diagnostic") {
+  // A paper shot at 100 m/s hits one of half its radius (an eighth of its mass) at rest: that
+  // one leaves at about (1 + e) 100 / (1 + 1/8) = 133 m/s, above 1.25 x the fastest shot.
+  const auto run = [](double speed_margin) {
+    ShotList<double> list({shot_at(V3(0, 0, 5e-3), V3(100, 0, 0)),
+                           shot_at(V3(2e-3, 0, 5e-3), V3::Zero(), 0, shot_radius / 2)});
+    auto s = nozzle_settings(2, 32);
+    s.multi_rate.speed_margin = speed_margin;
+    Simulation sim(s, HertzExact{}, FixedRestitution<double>(0.4), AllPairs{}, std::move(list),
+                   CollisionCounter{});
+    sim.run({.simulated_time = 60e-6});
+    return sim.observer<CollisionCounter>().shot_shot;
+  };
+  CHECK_THROWS_WITH_AS(run(1.25), doctest::Contains("speed_margin"), simulation_error);
+  CHECK_THROWS_WITH_AS(run(1.25), doctest::Contains("shot 1"), simulation_error);
+  CHECK(run(2.0) == 1);
+}
+
+TEST_CASE("multi_rate settings out of range name the field") {
+  const auto make = [](auto change) {
+    auto s = nozzle_settings(1, 16);
+    change(s.multi_rate);
+    return Simulation(s, HertzExact{}, FixedRestitution<double>(0.4), NoPairs{},
+                      ShotList<double>({}));
+  };
+  using peendem_test::parameter_of;
+  CHECK(parameter_of([&] { make([](auto& m) { m.substeps = 1; }); }) == "multi_rate.substeps");
+  CHECK(parameter_of([&] { make([](auto& m) { m.substeps = -4; }); }) == "multi_rate.substeps");
+  CHECK(parameter_of([&] { make([](auto& m) { m.speed_margin = 0.9; }); }) ==
+        "multi_rate.speed_margin");
+  CHECK(parameter_of([&] { make([](auto& m) { m.gap_margin_fraction_of_radius = -1; }); }) ==
+        "multi_rate.gap_margin_fraction_of_radius");
+  CHECK_NOTHROW(make([](auto& m) { m.substeps = 0; }));
+}
