@@ -53,6 +53,7 @@ shot_shot_cor = 0.5
 friction = 0.3            # not given by the paper; our choice
 shots = 10000
 dt_fraction = 0.2         # of the Rayleigh time step
+multi_rate = 0            # fine steps per macro step for free shots; 0 = every shot every step
 seed = 1
 no_shot_shot = false
 out = ""                  # output directory; empty: none
@@ -63,7 +64,7 @@ struct Config {
   double velocity = 0, angle = 0, distance = 0, nozzle_diameter = 0, mass_flow = 0;
   std::string restitution;
   double cor = 0, shot_shot_cor = 0, friction = 0, dt_fraction = 0;
-  std::int64_t shots = 0, seed = 0;
+  std::int64_t shots = 0, seed = 0, multi_rate = 0;
   bool no_shot_shot = false, json = false;
   std::string out;
 };
@@ -114,6 +115,7 @@ inline void apply_toml(const toml::table& table, Config& c, const std::string& s
     else if (key == "shots") c.shots = integer_of(node, key);
     else if (key == "dt_fraction") c.dt_fraction = number_of(node, key);
     else if (key == "seed") c.seed = integer_of(node, key);
+    else if (key == "multi_rate") c.multi_rate = integer_of(node, key);
     else if (key == "no_shot_shot") c.no_shot_shot = bool_of(node, key);
     else if (key == "out") c.out = string_of(node, key);
     else if (key == "json") c.json = bool_of(node, key);
@@ -141,6 +143,9 @@ inline void validate(const Config& c) {
   require_in("dt_fraction", c.dt_fraction, 0.0, bound::open, 1.0, bound::closed);
   require_in("seed", c.seed, std::int64_t(0), bound::closed,
              std::numeric_limits<std::int64_t>::max(), bound::closed);
+  if (c.multi_rate != 0)
+    require_in("multi_rate", c.multi_rate, std::int64_t(2), bound::closed, std::int64_t(100000),
+               bound::closed);
 }
 
 /// The scene flags on a CLI11 app, and the config they resolve to.
@@ -168,6 +173,10 @@ public:
     add(app.add_option("--dt-fraction", f.dt_fraction, "time step / Rayleigh step"),
         [](Config& c, const Config& f) { c.dt_fraction = f.dt_fraction; });
     add(app.add_option("--seed", f.seed, "emission seed"), [](Config& c, const Config& f) { c.seed = f.seed; });
+    add(app.add_option("--multi-rate", f.multi_rate,
+                       "multi-rate stepping: fine steps per macro step, in which shots that "
+                       "cannot touch anything fly ballistically (0 = off, else 2..100000)"),
+        [](Config& c, const Config& f) { c.multi_rate = f.multi_rate; });
     add(app.add_flag("--no-shot-shot", f.no_shot_shot, "no shot-shot contacts"),
         [](Config& c, const Config& f) { c.no_shot_shot = f.no_shot_shot; });
     add(app.add_option("--out", f.out, out_help), [](Config& c, const Config& f) { c.out = f.out; });
@@ -242,6 +251,7 @@ inline Scene build_scene(const Config& c) {
   settings.shot_shot_friction = c.friction;
   settings.shot_shot_restitution = c.shot_shot_cor;
   settings.shot_limit = std::size_t(c.shots);
+  settings.multi_rate.substeps = int(c.multi_rate);
   const double margin = 0.5 * c.nozzle_diameter + 2e-3;
   const V3 exit = probe.exit_point();
   settings.domain_lower = V3(std::min(-15e-3, exit.x() - margin), std::min(-15e-3, exit.y() - margin),
@@ -297,6 +307,7 @@ inline nlohmann::json settings_json(const Config& c, const Scene& scene) {
           {"dt_fraction", c.dt_fraction},
           {"time_step_s", s.time_step},
           {"seed", c.seed},
+          {"multi_rate", c.multi_rate},
           {"no_shot_shot", c.no_shot_shot},
           {"gravity", false},
           {"contact_law", "Hertz-Mindlin, exact-restitution damping"},
