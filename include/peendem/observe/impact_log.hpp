@@ -33,28 +33,32 @@ public:
   /// Header line, then one line per impact; numbers in shortest round-trip form.
   void write_csv(std::ostream& out) const {
     out << csv_header() << '\n';
-    for (const TargetImpact<T>& r : records_) {
-      out << r.shot_id;
-      const T values[] = {r.time,
-                          r.point.x(),
-                          r.point.y(),
-                          r.point.z(),
-                          r.velocity.x(),
-                          r.velocity.y(),
-                          r.velocity.z(),
-                          r.impact_speed,
-                          r.normal_speed,
-                          r.tangential_speed,
-                          r.impact_angle,
-                          r.peak_normal_force};
-      for (T v : values) out << ',', detail::write_number(out, v);
-      out << ',' << r.spot_count;
-      const T rest[] = {r.normal_restitution, r.tangential_restitution, r.duration,
-                        r.energy_loss,        r.rebound_velocity.x(),   r.rebound_velocity.y(),
-                        r.rebound_velocity.z()};
-      for (T v : rest) out << ',', detail::write_number(out, v);
-      out << '\n';
-    }
+    for (const TargetImpact<T>& r : records_) write_csv_row(out, r);
+  }
+
+  /// One impact as a CSV line (with its newline), the columns of csv_header(). Shared with the
+  /// streamed log (observe/impact_csv_stream.hpp), so both write the same bytes.
+  static void write_csv_row(std::ostream& out, const TargetImpact<T>& r) {
+    out << r.shot_id;
+    const T values[] = {r.time,
+                        r.point.x(),
+                        r.point.y(),
+                        r.point.z(),
+                        r.velocity.x(),
+                        r.velocity.y(),
+                        r.velocity.z(),
+                        r.impact_speed,
+                        r.normal_speed,
+                        r.tangential_speed,
+                        r.impact_angle,
+                        r.peak_normal_force};
+    for (T v : values) out << ',', detail::write_number(out, v);
+    out << ',' << r.spot_count;
+    const T rest[] = {r.normal_restitution, r.tangential_restitution, r.duration,
+                      r.energy_loss,        r.rebound_velocity.x(),   r.rebound_velocity.y(),
+                      r.rebound_velocity.z()};
+    for (T v : rest) out << ',', detail::write_number(out, v);
+    out << '\n';
   }
 
 private:
