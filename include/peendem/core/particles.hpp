@@ -209,6 +209,35 @@ public:
   /// The id the next added particle receives (checkpointing restores it).
   [[nodiscard]] id_type next_id() const noexcept { return next_id_; }
 
+  /// Checkpoint state (io/checkpoint.hpp): every particle with its id, force and torque (the
+  /// next kick reads them), and the id counter.
+  template <class Archive>
+  void checkpoint(Archive& a) {
+    std::uint64_t n = size();
+    a(n);
+    if constexpr (Archive::reading) {
+      while (!empty()) remove_at(size() - 1);
+      index_of_id_.clear();
+      next_id_ = 0;
+    }
+    for (std::size_t i = 0; i < n; ++i) {
+      ParticleInit<T> p = Archive::reading ? ParticleInit<T>{} : init_of(i);
+      id_type id = Archive::reading ? 0 : id_[i];
+      Vector3 f = Archive::reading ? Vector3::Zero() : Vector3(force[i]);
+      Vector3 tau = Archive::reading ? Vector3::Zero() : Vector3(torque[i]);
+      a(p);
+      a(id);
+      a(f);
+      a(tau);
+      if constexpr (Archive::reading) {
+        add(p, id);
+        force.set(i, f);
+        torque.set(i, tau);
+      }
+    }
+    a(next_id_);
+  }
+
   // Per-particle vectors, component-major; `position[i]` is an Eigen map of particle i.
   Vec3Array<T> position, velocity, angular_velocity, force, torque;
 

@@ -328,6 +328,25 @@ private:
     return speed * direction;
   }
 
+public:
+  /// Checkpoint state (io/checkpoint.hpp): the engine and the schedule; the parameters are
+  /// the constructor's.
+  template <class Archive>
+  void checkpoint(Archive& a) {
+    a(engine_);
+    a(scheduled_time_);
+    a(last_emission_time_);
+    a(pending_time_);
+    a(pending_position_);
+    a(pending_);
+    a(schedule_index_);
+    a(deferrals_of_pending_);
+    a(shots_emitted_);
+    a(deferred_placements_);
+    a(recent_);
+  }
+
+private:
   CircularNozzleParameters<T> parameters_;
   V3 exit_point_, axis_, disc_u_, disc_v_, gravity_;
   T shot_mass_{};

@@ -67,6 +67,14 @@ public:
   [[nodiscard]] const std::vector<ScheduledShot<T>>& shots() const noexcept { return shots_; }
 
 private:
+public:
+  /// Checkpoint state (io/checkpoint.hpp).
+  template <class Archive>
+  void checkpoint(Archive& a) {
+    a(next_);
+  }
+
+private:
   std::vector<ScheduledShot<T>> shots_;
   Vector3 gravity_;
   std::size_t next_ = 0;

@@ -89,6 +89,15 @@ public:
       }
   }
 
+public:
+  /// Checkpoint state (io/checkpoint.hpp).
+  template <class Archive>
+  void checkpoint(Archive& a) {
+    a(covered_);
+    a(dents_);
+    a(counts_);
+  }
+
 private:
   T u_min_, v_min_, cell_;
   std::size_t cells_u_ = 0, cells_v_ = 0, covered_ = 0, dents_ = 0;
@@ -137,6 +146,14 @@ public:
       detail::write_number(out, r.coverage);
       out << '\n';
     }
+  }
+
+public:
+  /// Checkpoint state (io/checkpoint.hpp).
+  template <class Archive>
+  void checkpoint(Archive& a) {
+    a(map_);
+    a(rows_);
   }
 
 private:

@@ -17,6 +17,11 @@ template <class T = double>
 class ImpactLog {
 public:
   void on_target_impact(const TargetImpact<T>& impact) { records_.push_back(impact); }
+  /// Checkpoint state (io/checkpoint.hpp).
+  template <class Archive>
+  void checkpoint(Archive& a) {
+    a(records_);
+  }
 
   [[nodiscard]] const std::vector<TargetImpact<T>>& records() const noexcept { return records_; }
   [[nodiscard]] std::size_t size() const noexcept { return records_.size(); }

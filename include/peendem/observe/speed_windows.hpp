@@ -28,6 +28,11 @@ public:
   struct Window {
     T mean_ratio = T(0);
     std::vector<std::size_t> histogram;
+    template <class Archive>
+    void checkpoint(Archive& a) {
+      a(mean_ratio);
+      a(histogram);
+    }
   };
 
   /// initial_speed v_i > 0 (m/s); window >= 1 impacts; bins >= 1; histogram_top > 0;
@@ -84,6 +89,18 @@ private:
     steady_ = (k + 1 - confirm_) * window_;
   }
 
+public:
+  /// Checkpoint state (io/checkpoint.hpp).
+  template <class Archive>
+  void checkpoint(Archive& a) {
+    a(current_);
+    a(windows_);
+    a(sum_);
+    a(in_window_);
+    a(steady_);
+  }
+
+private:
   T initial_speed_;
   std::size_t window_, bins_;
   T top_, tolerance_;

@@ -135,6 +135,15 @@ private:
            static_cast<std::uint32_t>(y);
   }
 
+public:
+  /// Checkpoint state (io/checkpoint.hpp).
+  template <class Archive>
+  void checkpoint(Archive& a) {
+    a(cells_);
+    a(size_);
+  }
+
+private:
   T radius_;
   std::unordered_map<std::uint64_t, std::vector<Vector2>, KeyHash> cells_;
   std::size_t size_ = 0;

@@ -291,6 +291,39 @@ public:
     }
   }
 
+  /// Writes or reads (Archive::reading) the scene's whole state between two steps: use
+  /// io/checkpoint.hpp's save_checkpoint / load_checkpoint. Every observer, the emitter and
+  /// the spot counter take part; the pair source is rebuilt at the next step.
+  template <class Archive>
+  void checkpoint(Archive& a) {
+    a(store_);
+    a(ballistic_);
+    a(pending_);
+    a(target_);
+    a(resolved_);
+    if constexpr (has_shot_shot) a(shot_);
+    if constexpr (counts_spots) a(spots_);
+    a(emitter_);
+    std::apply([&](auto&... o) { (a(o), ...); }, observers_);
+    a(energy_);
+    a(deepest_);
+    a(start_time_);
+    a(time_);
+    a(steps_);
+    a(particle_steps_);
+    a(fine_particle_steps_);
+    a(shots_emitted_);
+    a(shots_removed_);
+    a(target_impacts_);
+    a(resolved_impacts_);
+    a(aborted_resolved_);
+    a(deferred_emissions_);
+    a(next_shot_id_);
+    if constexpr (Archive::reading) {
+      if constexpr (requires { pairs_.invalidate(); }) pairs_.invalidate();
+    }
+  }
+
   /// Calls `flush()` on every observer that has one.
   void flush_observers() {
     std::apply([](auto&... o) { (flush_one(o), ...); }, observers_);
@@ -938,6 +971,15 @@ private:
     Body<T> after;                   ///< state at after_time, the contact over
     T after_time = T(0);
     T work = T(0);                   ///< kinetic energy booked so far (J)
+    template <class Archive>
+    void checkpoint(Archive& a) {
+      a(impact);
+      a(samples);
+      a(next);
+      a(after);
+      a(after_time);
+      a(work);
+    }
   };
 
   static Body<T> body_from(const ParticleStore<T>& s, std::size_t i) {
