@@ -2,7 +2,9 @@
 // 0.5, friction 0.3, step 20 % of Rayleigh) for N shots (default 10,000): wall time,
 // particle-steps per second, impacts per wall-second, mean shots in flight, and the collision
 // statistics, with shot-target contacts sampled by dt (as LIGGGHTS) and resolved from the touch
-// (peendem's default).
+// (peendem's default), and with multi-rate stepping (32 fine steps per macro step: shots that
+// cannot touch anything fly ballistically; shot_peening's default). "in_flight" is shots per
+// step; pstep/s counts every shot at every fine step, flown ballistically or not.
 //
 // Usage: scene_throughput [shots] [repeats] [skin_m]
 #include <algorithm>
@@ -14,6 +16,7 @@
 
 #include "peendem/observe/statistics.hpp"
 #include "peendem/peendem.hpp"
+#include "peendem/scene/paper_scene.hpp"
 #include "peendem/scene/simulation.hpp"
 
 using namespace peendem;
@@ -27,24 +30,13 @@ struct Row {
   double mean_speed = 0, mean_normal = 0, energy = 0;
 };
 
-Row run(double angle, int resolved_steps, std::size_t shots, double skin) {
-  const auto steel = Material<double>::steel();
-  auto nozzle = paper_nozzle_parameters<double>(100.0, angle);
-  const CircularNozzle<double> probe(nozzle);
-  const double radius = nozzle.shot_radius;
-  SceneSettings<double> s;
-  s.time_step = 0.2 * rayleigh_time_step(radius, steel);
-  s.target = Box<double>(V3(-15e-3, -15e-3, -30e-3), V3(15e-3, 15e-3, 0));
-  s.shot_target_friction = s.shot_shot_friction = 0.3;
-  s.shot_shot_restitution = 0.5;
-  s.shot_limit = shots;
-  s.resolved_steps_per_contact = resolved_steps;
-  const double margin = 0.5 * nozzle.inner_diameter + 2e-3;
-  const V3 exit = probe.exit_point();
-  s.domain_lower = V3(std::min(-15e-3, exit.x() - margin), std::min(-15e-3, exit.y() - margin), -2 * radius);
-  s.domain_upper = V3(std::max(15e-3, exit.x() + margin), std::max(15e-3, exit.y() + margin), exit.z() + margin);
-  Simulation sim(s, HertzMindlinExact{}, FixedRestitution<double>(0.4), HashedCellList<double>(skin),
-                 CircularNozzle<double>(nozzle), CollisionCounter{}, EnergyDissipation<double>{},
+Row run(double angle, int resolved_steps, int substeps, std::size_t shots, double skin) {
+  PaperScene<double> scene = paper_scene<double>(100.0, angle, shots);
+  scene.settings.resolved_steps_per_contact = resolved_steps;
+  scene.settings.multi_rate.substeps = substeps;
+  Simulation sim(scene.settings, HertzMindlinExact{}, FixedRestitution<double>(0.4),
+                 HashedCellList<double>(skin), CircularNozzle<double>(scene.nozzle),
+                 CollisionCounter{}, EnergyDissipation<double>{},
                  ImpactSpeedStatistics<double>(100.0));
   const auto start = std::chrono::steady_clock::now();
   const std::clock_t cpu_start = std::clock();
@@ -69,20 +61,23 @@ Row run(double angle, int resolved_steps, std::size_t shots, double skin) {
 int main(int argc, char** argv) {
   const std::size_t shots = argc > 1 ? std::size_t(std::atol(argv[1])) : 10000;
   const int repeats = argc > 2 ? std::atoi(argv[2]) : 1;
-  const double skin = argc > 3 ? std::atof(argv[3]) : 0.5e-3;  // Verlet skin (m)
+  const double skin = argc > 3 ? std::atof(argv[3]) : 0.25 * 0.29e-3;  // Verlet skin (m)
   std::printf("# paper scene, %zu shots, dt = 0.2 T_R, HashedCellList skin %g m, one core; "
               "CPU time (rates per CPU second) = median of %d runs\n", shots, skin, repeats);
-  std::printf("%-6s %-9s %8s %8s %12s %10s %9s %8s %8s %9s %8s %8s %8s\n", "angle", "contacts",
+  std::printf("%-6s %-12s %8s %8s %12s %10s %9s %8s %8s %9s %8s %8s %8s\n", "angle", "contacts",
               "cpu_s", "wall_s", "pstep/s", "impacts/s", "in_flight", "s-t", "s-s", "resolved", "v_imp",
               "v_n", "E_st_J");
+  (void)run(90.0, 64, 0, 20, skin);  // builds the restitution maps before the clocks start
   for (double angle : {90.0, 45.0})
-    for (int resolved : {0, 64}) {
+    for (const auto& [resolved, substeps] : {std::pair{0, 0}, std::pair{64, 0}, std::pair{64, 32}}) {
       std::vector<Row> rows;
-      for (int k = 0; k < repeats; ++k) rows.push_back(run(angle, resolved, shots, skin));
+      for (int k = 0; k < repeats; ++k) rows.push_back(run(angle, resolved, substeps, shots, skin));
       std::sort(rows.begin(), rows.end(), [](const Row& a, const Row& b) { return a.cpu < b.cpu; });
       const Row& r = rows[rows.size() / 2];
-      std::printf("%-6.1f %-9s %8.3f %8.3f %12.4g %10.4g %9.1f %8zu %8zu %9zu %8.3f %8.3f %8.4f\n", angle,
-                  resolved ? "resolved" : "dt", r.cpu, r.wall, r.particle_steps / r.cpu,
+      const std::string stepping =
+          std::string(resolved ? "resolved" : "dt") + (substeps ? "+mr" + std::to_string(substeps) : "");
+      std::printf("%-6.1f %-12s %8.3f %8.3f %12.4g %10.4g %9.1f %8zu %8zu %9zu %8.3f %8.3f %8.4f\n", angle,
+                  stepping.c_str(), r.cpu, r.wall, r.particle_steps / r.cpu,
                   double(r.shot_target) / r.cpu, r.particle_steps / r.steps, r.shot_target,
                   r.shot_shot, r.resolved, r.mean_speed, r.mean_normal, r.energy);
     }

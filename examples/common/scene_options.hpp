@@ -53,7 +53,7 @@ shot_shot_cor = 0.5
 friction = 0.3            # not given by the paper; our choice
 shots = 10000
 dt_fraction = 0.2         # of the Rayleigh time step
-multi_rate = 0            # fine steps per macro step for free shots; 0 = every shot every step
+multi_rate = 32           # fine steps per macro step for free shots; 0 = every shot every step
 seed = 1
 no_shot_shot = false
 out = ""                  # output directory; empty: none

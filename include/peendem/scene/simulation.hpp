@@ -841,8 +841,8 @@ private:
   }
 
   /// Marks both shots of every pair that could touch within the macro step, closed over
-  /// chains. Candidates by sweep and prune along the axis of widest spread, with every shot's
-  /// widest bound (cap_reach_); then the exact rule with the bound each shot has.
+  /// chains. Candidates: pairs within every shot's widest bound (cap_reach_), from a grid;
+  /// then the exact rule with the bound each shot has.
   template <class StoreOf, class Local>
   void activate_close_pairs(std::size_t n, const StoreOf& store_of, const Local& local, T h) {
     if (n < 2) return;
@@ -853,44 +853,74 @@ private:
       sum += position_[u];
       sum2 += position_[u].cwiseAbs2();
     }
-    int axis = 0;  // of largest variance: the intervals overlap least along it
-    (sum2 - sum.cwiseAbs2() / T(n)).maxCoeff(&axis);
-    // Sweep and prune: each shot's interval [x - w, x + w] along the axis, w = r + cap reach;
-    // sorted by lower end; a pair whose intervals overlap is tested on the other axes, then
-    // by its distance.
-    order_.resize(n);
-    for (std::size_t u = 0; u < n; ++u) {
-      const T w = store_of(u).radius(local(u)) + cap_reach_[u];
-      order_[u] = {position_[u][axis] - w, std::uint32_t(u)};
-    }
-    std::sort(order_.begin(), order_.end());
+    // A 2-D grid over the two axes of largest variance (the shots overlap least seen along
+    // the third), cells at least as wide as the widest reach, filled by counting sort; each
+    // cell is tested against itself and its four forward neighbours, pairs by their gap.
+    const Vector3 variance = sum2 - sum.cwiseAbs2() / T(n);
+    int axis_c = 0;
+    variance.minCoeff(&axis_c);
+    const int axis_a = (axis_c + 1) % 3, axis_b = (axis_c + 2) % 3;
+    T width = T(0);
+    T lo_a = std::numeric_limits<T>::infinity(), hi_a = -lo_a, lo_b = lo_a, hi_b = -lo_a;
     sweep_.resize(n);
-    for (std::size_t a = 0; a < n; ++a) {
-      const std::uint32_t u = order_[a].second;
+    for (std::size_t u = 0; u < n; ++u) {
       const T r = store_of(u).radius(local(u));
-      sweep_[a] = {position_[u], r, cap_reach_[u], u};
+      sweep_[u] = {position_[u], r, cap_reach_[u], std::uint32_t(u)};
+      width = std::max(width, T(2) * (r + cap_reach_[u]));
+      lo_a = std::min(lo_a, position_[u][axis_a]), hi_a = std::max(hi_a, position_[u][axis_a]);
+      lo_b = std::min(lo_b, position_[u][axis_b]), hi_b = std::max(hi_b, position_[u][axis_b]);
     }
-    const int axis_b = (axis + 1) % 3, axis_c = (axis + 2) % 3;
+    // No more than ~8 cells per shot: wider cells only add candidates, never lose one.
+    const T max_cells = T(8 * n + 64);
+    const T area_cells = ((hi_a - lo_a) / width + T(1)) * ((hi_b - lo_b) / width + T(1));
+    if (area_cells > max_cells) width *= std::sqrt(area_cells / max_cells);
+    const std::size_t na = std::size_t((hi_a - lo_a) / width) + 1;
+    const std::size_t nb = std::size_t((hi_b - lo_b) / width) + 1;
+    cell_start_.assign(na * nb + 1, 0);
+    cell_of_.resize(n);
+    for (std::size_t u = 0; u < n; ++u) {
+      const std::size_t ia = std::min(na - 1, std::size_t((position_[u][axis_a] - lo_a) / width));
+      const std::size_t ib = std::min(nb - 1, std::size_t((position_[u][axis_b] - lo_b) / width));
+      cell_of_[u] = std::uint32_t(ia + na * ib);
+      ++cell_start_[cell_of_[u] + 1];
+    }
+    for (std::size_t k = 0; k < na * nb; ++k) cell_start_[k + 1] += cell_start_[k];
+    cell_members_.resize(n);
+    cell_fill_.assign(cell_start_.begin(), cell_start_.end() - 1);
+    for (std::size_t u = 0; u < n; ++u) cell_members_[cell_fill_[cell_of_[u]]++] = std::uint32_t(u);
     close_pairs_.clear();
-    for (std::size_t a = 0; a < n; ++a) {
-      const SweepEntry& p = sweep_[a];
-      const T hi = p.x[axis] + p.radius + p.cap_reach;
-      for (std::size_t b = a + 1; b < n && order_[b].first <= hi; ++b) {
-        const SweepEntry& q = sweep_[b];
-        const T limit = p.radius + q.radius + p.cap_reach + q.cap_reach;
-        const Vector3 dx = p.x - q.x;
-        if (std::abs(dx[axis_b]) > limit || std::abs(dx[axis_c]) > limit) continue;
-        const T gap = dx.norm() - p.radius - q.radius;
-        if (gap > p.cap_reach + q.cap_reach) continue;
-        const std::uint32_t u = p.u, w = q.u;
-        // Both free: their relative motion is exactly linear (gravity cancels), so the gap
-        // they can close is the approach along the relative path within h.
-        const Vector3 dv = Vector3(store_of(u).velocity[local(u)]) - Vector3(store_of(w).velocity[local(w)]);
-        const T margin = own_reach_[u] - speed_[u] * h + own_reach_[w] - speed_[w] * h;
-        close_pairs_.push_back(
-            {gap, closest_approach(dx, dv, h) - p.radius - q.radius - margin, u, w});
+    const auto test = [&](std::uint32_t u, std::uint32_t w) {
+      const SweepEntry& p = sweep_[u];
+      const SweepEntry& q = sweep_[w];
+      const Vector3 dx = p.x - q.x;
+      if (std::abs(dx[axis_c]) > p.radius + q.radius + p.cap_reach + q.cap_reach) return;
+      const T gap = dx.norm() - p.radius - q.radius;
+      if (gap > p.cap_reach + q.cap_reach) return;
+      // Both free: their relative motion is exactly linear (gravity cancels), so the gap
+      // they can close is the approach along the relative path within h.
+      const Vector3 dv = Vector3(store_of(u).velocity[local(u)]) - Vector3(store_of(w).velocity[local(w)]);
+      const T margin = own_reach_[u] - speed_[u] * h + own_reach_[w] - speed_[w] * h;
+      close_pairs_.push_back({gap, closest_approach(dx, dv, h) - p.radius - q.radius - margin, u, w});
+    };
+    for (std::size_t ib = 0; ib < nb; ++ib)
+      for (std::size_t ia = 0; ia < na; ++ia) {
+        const std::size_t k = ia + na * ib;
+        for (std::uint32_t x = cell_start_[k]; x < cell_start_[k + 1]; ++x) {
+          const std::uint32_t u = cell_members_[x];
+          for (std::uint32_t y = x + 1; y < cell_start_[k + 1]; ++y) test(u, cell_members_[y]);
+          const auto neighbour = [&](std::ptrdiff_t da, std::ptrdiff_t db) {
+            const std::ptrdiff_t ja = std::ptrdiff_t(ia) + da, jb = std::ptrdiff_t(ib) + db;
+            if (ja < 0 || ja >= std::ptrdiff_t(na) || jb >= std::ptrdiff_t(nb)) return;
+            const std::size_t j = std::size_t(ja) + na * std::size_t(jb);
+            for (std::uint32_t y = cell_start_[j]; y < cell_start_[j + 1]; ++y)
+              test(u, cell_members_[y]);
+          };
+          neighbour(1, 0);
+          neighbour(-1, 1);
+          neighbour(0, 1);
+          neighbour(1, 1);
+        }
       }
-    }
     for (bool changed = true; changed;) {
       changed = false;
       for (const ClosePair& p : close_pairs_) {
@@ -1223,7 +1253,7 @@ private:
   std::vector<T> speed_, own_reach_, cap_reach_;
   std::vector<unsigned char> active_;
   std::vector<Vector3> position_;
-  std::vector<std::pair<T, std::uint32_t>> order_;
+  std::vector<std::uint32_t> cell_start_, cell_fill_, cell_of_, cell_members_;
   std::vector<ClosePair> close_pairs_;
   std::vector<SweepEntry> sweep_;
   std::vector<ParticleInit<T>> moving_;

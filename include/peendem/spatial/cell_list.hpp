@@ -201,7 +201,9 @@ public:
       span[a] = (extent[a] >> shift[a]) + 3;
       box_cells *= double(span[a]);
     }
-    const bool dense = allow_dense_ && box_cells <= 8.0 * double(n) + 4096;
+    // (+ 64: a few particles spread wide, as multi-rate stepping's active set often is, would
+    // otherwise pay a scan of thousands of empty cells per rebuild.)
+    const bool dense = allow_dense_ && box_cells <= 8.0 * double(n) + 64;
     const int x_bits = axis_bits(0), xy_bits = x_bits + axis_bits(1);
     const std::uint64_t row = dense ? span[0] : std::uint64_t(1) << x_bits;
     const std::uint64_t plane = dense ? span[0] * span[1] : std::uint64_t(1) << xy_bits;
