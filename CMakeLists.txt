@@ -53,6 +53,9 @@ if(PEENDEM_SANITIZE)
   target_compile_definitions(peendem_project_options INTERFACE PEENDEM_SANITIZE=1)
 endif()
 
+option(PEENDEM_KERNEL_DISPATCH "Also build peendem's pair kernels for several x86 archs, dispatched at run time (tests, benchmarks)" OFF)
+include(cmake/peendemDispatch.cmake)
+
 if(PEENDEM_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

@@ -24,6 +24,9 @@
 
 #include "packing.hpp"
 #include "peendem/contact/pair_loop.hpp"
+#ifdef PEENDEM_DISPATCH_ARCH_LIST
+#include "peendem/contact/dispatch.hpp"
+#endif
 #include "peendem/core/material.hpp"
 
 using namespace peendem;
@@ -423,6 +426,45 @@ void BM_hertz_tsuji_handwritten(benchmark::State& state) {
   const double seconds = std::chrono::duration<double>(clock_type::now() - t0).count();
   set_counters(state, s, tsuji_cost, seconds, double(state.iterations()));
 }
+
+#ifdef PEENDEM_DISPATCH_ARCH_LIST
+/// The same SIMD loop, compiled for sse4.2, avx2 and avx512 in separate translation units
+/// (kernels.cpp) and picked at run time by xsimd::dispatch (contact/dispatch.hpp).
+template <class Law, class T>
+void run_dispatched(benchmark::State& state, const ContactCoefficients<T> Scene<T>::*coefficients,
+                    const KernelCost& cost) {
+  auto& s = scene<T>(std::size_t(state.range(0)));
+  pair_history_t<Law, T> history(s.first.size());
+  StoreAccess<T> access(s.store);
+  s.store.clear_forces();
+  state.SetLabel(dispatched_arch_name<dispatched_archs>());
+  const auto t0 = clock_type::now();
+  for (auto _ : state) {
+    add_pair_forces_dispatched<dispatched_archs>(Law{}, s.*coefficients, access, s.pairs(),
+                                                 history, T(1e-8));
+    benchmark::ClobberMemory();
+  }
+  const double seconds = std::chrono::duration<double>(clock_type::now() - t0).count();
+  set_counters(state, s, cost, seconds, double(state.iterations()));
+}
+template <class T>
+void BM_hertz_simd_dispatched(benchmark::State& st) {
+  run_dispatched<HertzElastic, T>(st, &Scene<T>::hertz, hertz_cost);
+}
+template <class T>
+void BM_hertz_tsuji_simd_dispatched(benchmark::State& st) {
+  run_dispatched<HertzTsuji, T>(st, &Scene<T>::tsuji, tsuji_cost);
+}
+template <class T>
+void BM_hertz_mindlin_simd_dispatched(benchmark::State& st) {
+  run_dispatched<HertzMindlinTsuji, T>(st, &Scene<T>::mindlin, mindlin_cost);
+}
+BENCHMARK_TEMPLATE(BM_hertz_simd_dispatched, double)->Arg(10000)->Arg(100000);
+BENCHMARK_TEMPLATE(BM_hertz_tsuji_simd_dispatched, double)->Arg(10000)->Arg(100000);
+BENCHMARK_TEMPLATE(BM_hertz_mindlin_simd_dispatched, double)->Arg(10000)->Arg(100000);
+BENCHMARK_TEMPLATE(BM_hertz_tsuji_simd_dispatched, float)->Arg(10000)->Arg(100000);
+BENCHMARK_TEMPLATE(BM_hertz_mindlin_simd_dispatched, float)->Arg(10000)->Arg(100000);
+#endif
 
 #define PEENDEM_SIZES ->Arg(1000)->Arg(10000)->Arg(100000)->Arg(1000000)
 #define PEENDEM_KERNEL(name)                               \

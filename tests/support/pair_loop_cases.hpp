@@ -1,17 +1,20 @@
-// Tests of contact/pair_loop.hpp: the batch loop against the scalar loop (same formula text, so
-// they agree to rounding: FMA contraction may differ between the two code paths), the scalar loop
-// against an independent per-pair reference built with Eigen (binary_impact.hpp's kinematics),
-// closed forms for single pairs, masks, tails, edge cases and history over several steps.
+// Shared by the tests of contact/pair_loop.hpp (tests/contact/test_pair_loop_*.cpp): scenes,
+// the independent per-pair reference, the scaled-ulp comparison and the test bodies, each a
+// function template over a Case<T, Law>. Each test file runs them for its own laws, so the
+// files compile in parallel and no file instantiates every law.
 //
 // Agreement bound. The overlap delta = r_i + r_j - |x_i - x_j| cancels: one ulp of the distance
 // is (r_i + r_j) / delta ulps of delta, whatever the code. The bound is therefore stated in ulps
 // scaled by that condition number c = 1 + (r_i + r_j) / delta, per pair and vector:
 //     |F_simd - F_scalar|_inf <= B c eps |F_scalar|_inf   (same for torques and history springs)
 // with B = 4 for normal-only laws and B = 64 for Mindlin over 4 steps of history (its tangential
-// velocity v - (v.n) n cancels too, and the Coulomb switch amplifies). Measured worst cases:
-// normal-only 2.2 (float, Tsuji), Mindlin 5.5; printed as "max scaled ulp". Both paths share
-// the scalar contact test and the scalar loads of relative position and velocity, so the only
-// source of difference is the compiler's FMA contraction inside the law.
+// velocity v - (v.n) n cancels too, and the Coulomb switch amplifies). Printed as "max scaled
+// ulp". Both paths share the scalar contact test and the scalar loads of relative position and
+// velocity, so the only source of difference is the compiler's FMA contraction inside the law.
+// The scalar loop is checked against the reference (Eigen, binary_impact.hpp's kinematics) to
+// 64 c eps.
+#pragma once
+
 #include <doctest/doctest.h>
 
 #include <Eigen/Geometry>
@@ -22,10 +25,12 @@
 #include <vector>
 
 #include "peendem/contact/pair_loop.hpp"
+#include "peendem/core/material.hpp"
+
+namespace pair_loop_test {
 
 using namespace peendem;
 
-namespace {
 
 using LinearMindlin = ContactLaw<LinearNormal, TsujiDamping, MindlinTangential>;
 
@@ -34,11 +39,6 @@ struct Case {
   using T = T_;
   using Law = Law_;
 };
-#define PAIR_LOOP_CASES                                                                    \
-  Case<double, HertzElastic>, Case<double, HertzTsuji>, Case<double, HertzMindlinTsuji>,   \
-      Case<double, LinearMindlin>, Case<float, HertzElastic>, Case<float, HertzTsuji>,     \
-      Case<float, HertzMindlinTsuji>, Case<float, LinearMindlin>
-
 template <class T>
 PairProperties<T> steel_pair() {
   // Two 1 mm steel shots: E* = E / (2 (1 - nu^2)), G* = G / (2 (2 - nu)), R* = R/2, m* = m/2.
@@ -165,17 +165,18 @@ Reference<Law, T> reference_pair(const ParticleStore<T>& st, std::size_t i, std:
   return r;
 }
 
-}  // namespace
 
-TEST_CASE_TEMPLATE("scalar loop matches the per-pair reference; batch matches scalar (scaled ulp bound)",
-                   C, PAIR_LOOP_CASES) {
+template <class C>
+void batch_matches_scalar_and_reference() {
   using T = typename C::T;
   using Law = typename C::Law;
   auto s = random_scene<T>(120, 7);
-  REQUIRE(s.first.size() > 200);
+  const std::size_t pairs = s.first.size();
+  REQUIRE(pairs > 200);
+  REQUIRE(pairs < 7140);  // at most 120 * 119 / 2 (also tells GCC 12's size warning the range)
   const T dt = T(2e-7);
-  pair_history_t<Law, T> h_scalar(s.first.size()), h_simd(s.first.size());
-  std::vector<typename Law::template History<T>> h_ref(s.first.size());
+  pair_history_t<Law, T> h_scalar(pairs), h_simd(pairs);
+  std::vector<typename Law::template History<T>> h_ref(pairs);
   double worst = 0;
   std::size_t touching = 0;
   for (int step = 0; step < 4; ++step) {
@@ -217,8 +218,9 @@ TEST_CASE_TEMPLATE("scalar loop matches the per-pair reference; batch matches sc
   CHECK(worst <= ulp_bound<Law>);
 }
 
-TEST_CASE_TEMPLATE("add_pair_forces accumulates the per-pair results, batch equal to scalar", C,
-                   PAIR_LOOP_CASES) {
+
+template <class C>
+void accumulation_matches_pair_sums() {
   using T = typename C::T;
   using Law = typename C::Law;
   auto s = random_scene<T>(80, 11);
@@ -227,7 +229,10 @@ TEST_CASE_TEMPLATE("add_pair_forces accumulates the per-pair results, batch equa
   pair_history_t<Law, T> h1(s.first.size()), h2(s.first.size()), h3(s.first.size());
   s.store.clear_forces();
   t.store.clear_forces();
-  add_pair_forces<scalar_lanes>(Law{}, steel_coefficients<Law, T>(), s.store, s.pairs(), h1, dt);
+  // The scalar path's accumulation in double only: in float it is the same text (compile time).
+  constexpr bool scalar_add = std::is_same_v<T, double>;
+  if constexpr (scalar_add)
+    add_pair_forces<scalar_lanes>(Law{}, steel_coefficients<Law, T>(), s.store, s.pairs(), h1, dt);
   add_pair_forces<simd_lanes<>>(Law{}, steel_coefficients<Law, T>(), t.store, t.pairs(), h2, dt);
   // Independent sum of the per-pair results, in pair order.
   PairForces<T> pf;
@@ -252,10 +257,13 @@ TEST_CASE_TEMPLATE("add_pair_forces accumulates the per-pair results, batch equa
   u.store.clear_forces();
   accumulate_pair_forces(u.pairs(), pf, u.store);
   for (std::size_t p = 0; p < s.store.size(); ++p) {
-    CHECK((s.store.force[p] - u.store.force[p]).norm() <= T(4) * eps<T>() * fscale);
-    CHECK((s.store.torque[p] - u.store.torque[p]).norm() <= T(4) * eps<T>() * tscale);
-    CHECK((s.store.force[p] - f[p]).norm() <= T(64) * eps<T>() * fscale);
-    CHECK((s.store.torque[p] - tq[p]).norm() <= T(64) * eps<T>() * std::max(tscale, T(1e-30)));
+    if constexpr (scalar_add) {
+      CHECK((s.store.force[p] - u.store.force[p]).norm() <= T(4) * eps<T>() * fscale);
+      CHECK((s.store.torque[p] - u.store.torque[p]).norm() <= T(4) * eps<T>() * tscale);
+      CHECK((s.store.force[p] - f[p]).norm() <= T(64) * eps<T>() * fscale);
+      CHECK((s.store.torque[p] - tq[p]).norm() <= T(64) * eps<T>() * std::max(tscale, T(1e-30)));
+    }
+    CHECK((u.store.force[p] - f[p]).norm() <= T(64) * eps<T>() * fscale);
     CHECK((t.store.force[p] - f[p]).norm() <= T(64) * eps<T>() * fscale);
     CHECK((t.store.torque[p] - tq[p]).norm() <= T(64) * eps<T>() * std::max(tscale, T(1e-30)));
   }
@@ -265,7 +273,9 @@ TEST_CASE_TEMPLATE("add_pair_forces accumulates the per-pair results, batch equa
   CHECK(total.norm() <= T(64) * eps<T>() * fscale * T(s.store.size()));
 }
 
-TEST_CASE_TEMPLATE("tails of every length 0 .. 2 lanes + 1", C, PAIR_LOOP_CASES) {
+
+template <class C>
+void tails_of_every_length() {
   using T = typename C::T;
   using Law = typename C::Law;
   constexpr std::size_t W = xsimd::batch<T>::size;
@@ -298,8 +308,9 @@ TEST_CASE_TEMPLATE("tails of every length 0 .. 2 lanes + 1", C, PAIR_LOOP_CASES)
   }
 }
 
-TEST_CASE_TEMPLATE("edge cases: gap, exact touch, huge overlap, rest, coincident centres", C,
-                   PAIR_LOOP_CASES) {
+
+template <class C>
+void edge_cases() {
   using T = typename C::T;
   using Law = typename C::Law;
   using V = Eigen::Matrix<T, 3, 1>;
@@ -371,8 +382,9 @@ TEST_CASE_TEMPLATE("edge cases: gap, exact touch, huge overlap, rest, coincident
   }
 }
 
-TEST_CASE_TEMPLATE("hardware gathers (gather_mode::hardware) give the scalar-load results", C,
-                   PAIR_LOOP_CASES) {
+
+template <class C>
+void hardware_gathers_match() {
   using T = typename C::T;
   using Law = typename C::Law;
   using Gathered = simd_lanes<xsimd::default_arch, gather_mode::hardware>;
@@ -390,44 +402,24 @@ TEST_CASE_TEMPLATE("hardware gathers (gather_mode::hardware) give the scalar-loa
   }
 }
 
-TEST_CASE("closed form: Tsuji-damped Hertz force of one approaching pair") {
-  // F_n = k delta^1.5 + alpha sqrt(m* k) delta^0.25 v_approach, along +x on i.
-  ParticleStore<double> st;
-  ParticleInit<double> a, b;
-  a.radius = b.radius = 1e-3, a.mass = b.mass = 3e-5;
-  a.position = {0, 0, 0}, b.position = {1.99e-3, 0, 0};
-  a.velocity = {2, 0, 0};
-  st.add(a), st.add(b);
-  std::vector<std::uint32_t> i{1}, j{0};  // i = particle 1, normal from 0 to 1 = +x
-  const auto props = sphere_sphere(Material<double>::steel(), 1e-3, 3e-5,
-                                   Material<double>::steel(), 1e-3, 3e-5);
-  const HertzTsuji law{};
-  const auto c = law.coefficients(props, 0.5, 1.0, 0.0);
-  st.clear_forces();
-  add_pair_forces(law, c, st, PairList{i.data(), j.data(), 1});
-  const double delta = 2e-3 - 1.99e-3, approach = 2.0;
-  const double k = 4.0 / 3 * props.effective_youngs_modulus * std::sqrt(props.effective_radius);
-  const double alpha = std::sqrt(5.0) * std::abs(tsuji_beta(0.5));
-  const double fn = k * std::pow(delta, 1.5) +
-                    alpha * std::sqrt(props.effective_mass * k) * std::pow(delta, 0.25) * approach;
-  CHECK(st.force[1].x() == doctest::Approx(fn).epsilon(1e-12));
-  CHECK(st.force[0].x() == doctest::Approx(-fn).epsilon(1e-12));
-  CHECK(st.force[1].y() == 0.0);
-}
 
-TEST_CASE("history size must match the pair count") {
-  ParticleStore<double> st;
-  std::vector<std::uint32_t> i{0}, j{1};
-  pair_history_t<HertzMindlinTsuji, double> h(3);
-  const auto c = steel_coefficients<HertzMindlinTsuji, double>();
-  CHECK_THROWS_AS(add_pair_forces(HertzMindlinTsuji{}, c, st, PairList{i.data(), j.data(), 1}, h,
-                                  1e-7),
-                  peendem::invalid_argument);
-}
+}  // namespace pair_loop_test
 
-TEST_CASE("an empty tangential policy costs no history storage") {
-  static_assert(pair_history_t<HertzTsuji, double>::slot_count == 0);
-  static_assert(pair_history_t<HertzMindlinTsuji, double>::slot_count == 3);
-  static_assert(std::is_empty_v<HertzTsuji::History<xsimd::batch<double>>>);
-  CHECK(true);
-}
+/// The four law-generic tests (reference, accumulation, tails, edge cases) for the given cases.
+#define PAIR_LOOP_LAW_TESTS(...)                                                               \
+  TEST_CASE_TEMPLATE("scalar loop matches the per-pair reference; batch matches scalar "       \
+                     "(scaled ulp bound)",                                                     \
+                     C, __VA_ARGS__) {                                                         \
+    pair_loop_test::batch_matches_scalar_and_reference<C>();                                  \
+  }                                                                                            \
+  TEST_CASE_TEMPLATE("add_pair_forces accumulates the per-pair results, batch equal to scalar", \
+                     C, __VA_ARGS__) {                                                         \
+    pair_loop_test::accumulation_matches_pair_sums<C>();                                       \
+  }                                                                                            \
+  TEST_CASE_TEMPLATE("tails of every length 0 .. 2 lanes + 1", C, __VA_ARGS__) {               \
+    pair_loop_test::tails_of_every_length<C>();                                                \
+  }                                                                                            \
+  TEST_CASE_TEMPLATE("edge cases: gap, exact touch, huge overlap, rest, coincident centres", C, \
+                     __VA_ARGS__) {                                                            \
+    pair_loop_test::edge_cases<C>();                                                           \
+  }
