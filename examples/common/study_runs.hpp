@@ -8,7 +8,7 @@
 // tables the programs read:
 //   [sweep]     axis = [v1, v2, ...]  or  axis = { from = a, to = b, step = s }  (or count = n)
 //               axes: velocity angle distance nozzle_diameter mass_flow restitution cor
-//               shot_shot_cor friction dt_fraction influence_radius shots; the grid is their
+//               shot_shot_cor friction dt_fraction influence_radius shots multi_rate; the grid is their
 //               cartesian product, axes in this order (the first outermost).
 //   [study]     seeds = [1, 2, 3] or seeds = N (1..N); out = "DIR"; paper = "angle" |
 //               "distance" | "velocity" | "table2" | "figure8" (for --compare-paper);
@@ -58,7 +58,8 @@ struct SweepAxis {
 inline const std::vector<std::string>& sweep_keys() {
   static const std::vector<std::string> keys{
       "velocity", "angle",         "distance", "nozzle_diameter", "mass_flow",        "restitution",
-      "cor",      "shot_shot_cor", "friction", "dt_fraction",     "influence_radius", "shots"};
+      "cor",      "shot_shot_cor", "friction", "dt_fraction",     "influence_radius", "shots",
+      "multi_rate"};
   return keys;
 }
 
@@ -83,9 +84,10 @@ inline std::string axis_text(const AxisValue& v) {
 }
 
 inline AxisValue axis_value(const toml::node& node, const std::string& key) {
-  if (key == "restitution") return string_of(node, key);
-  if (key == "shots") return integer_of(node, key);
-  return number_of(node, key);
+  const std::string name = "sweep." + key;
+  if (key == "restitution") return string_of(node, name);
+  if (key == "shots" || key == "multi_rate") return integer_of(node, name);
+  return number_of(node, name);
 }
 
 /// `{ from = a, to = b, step = s }` or `{ from, to, count }`: a + i s up to b (inclusive within
@@ -102,7 +104,7 @@ inline std::vector<AxisValue> axis_range(const toml::table& range, const std::st
     else throw config_error("sweep." + key + ": unknown key '" + std::string(k.str()) +
                             "' (a range has from, to and step or count)");
   }
-  if (key == "restitution" || key == "shots")
+  if (key == "restitution" || key == "shots" || key == "multi_rate")
     throw config_error("sweep." + key + ": give a list, not a range");
   if (!from || !to || (step.has_value() == count.has_value()))
     throw config_error("sweep." + key + ": a range needs from, to and exactly one of step, count");
@@ -209,10 +211,10 @@ inline StudySpec read_study(const std::string& path) {
       if (std::find(sweep_keys().begin(), sweep_keys().end(), key) == sweep_keys().end())
         throw config_error(path + ": unknown key 'sweep." + key + "' (sweepable: velocity, angle, "
                            "distance, nozzle_diameter, mass_flow, restitution, cor, shot_shot_cor, "
-                           "friction, dt_fraction, influence_radius, shots)");
+                           "friction, dt_fraction, influence_radius, shots, multi_rate)");
       SweepAxis axis{key, {}};
       if (const toml::array* list = node.as_array()) {
-        for (const auto& v : *list) axis.values.push_back(detail::axis_value(v, "sweep." + key));
+        for (const auto& v : *list) axis.values.push_back(detail::axis_value(v, key));
       } else if (const toml::table* range = node.as_table()) {
         axis.values = detail::axis_range(*range, key);
       } else {
@@ -253,7 +255,7 @@ inline std::vector<RunSettings> study_points(const StudySpec& spec) {
 inline std::vector<std::string> parameter_columns() {
   return {"velocity",      "angle",    "distance",    "nozzle_diameter", "mass_flow",
           "restitution",   "cor",      "shot_shot_cor", "friction",      "dt_fraction",
-          "no_shot_shot",  "influence_radius", "shots"};
+          "no_shot_shot",  "influence_radius", "shots",    "multi_rate"};
 }
 inline std::vector<std::string> parameter_values(const RunSettings& run) {
   const Config& c = run.config;
@@ -265,7 +267,7 @@ inline std::vector<std::string> parameter_values(const RunSettings& run) {
   return {num(c.velocity),      num(c.angle),    num(c.distance),    num(c.nozzle_diameter),
           num(c.mass_flow),     c.restitution,   num(c.cor),         num(c.shot_shot_cor),
           num(c.friction),      num(c.dt_fraction), c.no_shot_shot ? "true" : "false",
-          num(run.influence_radius), std::to_string(c.shots)};
+          num(run.influence_radius), std::to_string(c.shots), std::to_string(c.multi_rate)};
 }
 
 /// One run's figures, in a fixed order; a figure without a value (no impact, no steady state)
@@ -306,6 +308,25 @@ inline std::optional<double> coverage_time(const SceneResults& r, double target)
   return r.coverage_rows.back().time * std::log1p(-target) / std::log1p(-r.final_coverage);
 }
 
+/// The derived figures run_record appends, in its order.
+inline const std::vector<std::string>& derived_figure_names() {
+  static const std::vector<std::string> names{"final_coverage", "coverage_reached", "coverage_time_s",
+                                              "shot_mass_kg", "shot_shot_per_shot", "shot_target_per_shot"};
+  return names;
+}
+
+/// The figure names of a record, without running: the summary object's keys (of an empty
+/// result) then the derived ones.
+inline std::vector<std::string> record_figure_names(const RunSettings& run) {
+  const Scene scene = checked_scene(run);
+  std::vector<std::string> names;
+  const nlohmann::json summary = summary_json(run.config, scene, SceneResults{});  // outlives items()
+  for (const auto& [name, value] : summary.items())
+    if (name != "settings" && name != "wall_seconds") names.push_back(name);
+  for (const auto& d : derived_figure_names()) names.push_back(d);
+  return names;
+}
+
 /// Runs one scene (no terminal progress) and records its figures: those of `shot_peening
 /// --json` (its summary object without "settings" and "wall_seconds", in that object's key
 /// order), then the derived ones: final_coverage (of the nozzle footprint), coverage_reached
@@ -327,12 +348,12 @@ inline RunRecord run_record(const RunSettings& run, std::int64_t seed, double co
   }
   const double shots = double(r.shots_emitted);
   const bool reached = !r.coverage_rows.empty() && r.final_coverage >= coverage_target;
-  record.figures.emplace_back("final_coverage", r.final_coverage);
-  record.figures.emplace_back("coverage_reached", reached ? 1.0 : 0.0);
-  record.figures.emplace_back("coverage_time_s", coverage_time(r, coverage_target));
-  record.figures.emplace_back("shot_mass_kg", shots * scene.shot_mass);
-  record.figures.emplace_back("shot_shot_per_shot", shots > 0 ? std::optional(r.shot_shot / shots) : std::nullopt);
-  record.figures.emplace_back("shot_target_per_shot", shots > 0 ? std::optional(r.shot_target / shots) : std::nullopt);
+  const std::optional<double> derived[] = {
+      r.final_coverage, reached ? 1.0 : 0.0, coverage_time(r, coverage_target), shots * scene.shot_mass,
+      shots > 0 ? std::optional(r.shot_shot / shots) : std::nullopt,
+      shots > 0 ? std::optional(r.shot_target / shots) : std::nullopt};
+  for (std::size_t i = 0; i < derived_figure_names().size(); ++i)
+    record.figures.emplace_back(derived_figure_names()[i], derived[i]);
   record.wall_seconds = r.wall_seconds;
   return record;
 }

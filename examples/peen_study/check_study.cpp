@@ -76,6 +76,7 @@ int check(const std::string& dir, const std::string& program) {
         {"nozzle_diameter", "--nozzle-diameter"}, {"mass_flow", "--mass-flow"},
         {"restitution", "--restitution"}, {"cor", "--cor"},           {"shot_shot_cor", "--shot-shot-cor"},
         {"friction", "--friction"},       {"dt_fraction", "--dt-fraction"}, {"shots", "--shots"},
+        {"multi_rate", "--multi-rate"},
         {"seed", "--seed"}};
     for (const auto& [column, flag] : flags) command += " " + flag + " " + row.at(column);
     if (row.at("no_shot_shot") == "true") command += " --no-shot-shot";
