@@ -31,6 +31,7 @@
 #include "peendem/core/material.hpp"
 #include "peendem/core/time_step.hpp"
 #include "peendem/emit/circular_nozzle.hpp"
+#include "peendem/geometry/stl.hpp"
 #include "peendem/restitution/fixed.hpp"
 #include "peendem/restitution/hardening_curve.hpp"
 #include "peendem/restitution/impact_count_table.hpp"
@@ -54,6 +55,7 @@ friction = 0.3            # not given by the paper; our choice
 shots = 10000
 dt_fraction = 0.2         # of the Rayleigh time step
 multi_rate = 32           # fine steps per macro step for free shots; 0 = every shot every step
+target_stl = ""           # STL of the part (m; peened face through the origin, facing +z); "" = the 30 mm cube
 seed = 1
 no_shot_shot = false
 out = ""                  # output directory; empty: none
@@ -66,7 +68,7 @@ struct Config {
   double cor = 0, shot_shot_cor = 0, friction = 0, dt_fraction = 0;
   std::int64_t shots = 0, seed = 0, multi_rate = 0;
   bool no_shot_shot = false, json = false;
-  std::string out;
+  std::string out, target_stl;
 };
 
 struct config_error : std::runtime_error {
@@ -118,6 +120,7 @@ inline void apply_toml(const toml::table& table, Config& c, const std::string& s
     else if (key == "multi_rate") c.multi_rate = integer_of(node, key);
     else if (key == "no_shot_shot") c.no_shot_shot = bool_of(node, key);
     else if (key == "out") c.out = string_of(node, key);
+    else if (key == "target_stl") c.target_stl = string_of(node, key);
     else if (key == "json") c.json = bool_of(node, key);
     else throw config_error(source + ": unknown key '" + key + "'");
   }
@@ -180,6 +183,10 @@ public:
     add(app.add_flag("--no-shot-shot", f.no_shot_shot, "no shot-shot contacts"),
         [](Config& c, const Config& f) { c.no_shot_shot = f.no_shot_shot; });
     add(app.add_option("--out", f.out, out_help), [](Config& c, const Config& f) { c.out = f.out; });
+    add(app.add_option("--target-stl", f.target_stl,
+                       "STL file of the part to peen (ASCII or binary, metres, the face to peen "
+                       "through the origin facing +z); default: the paper's 30 mm cube"),
+        [](Config& c, const Config& f) { c.target_stl = f.target_stl; });
     add(app.add_flag("--json", f.json, "print one JSON object on stdout"), [](Config& c, const Config& f) { c.json = f.json; });
   }
 
@@ -247,6 +254,13 @@ inline Scene build_scene(const Config& c) {
   SceneSettings<double>& settings = scene.settings;
   settings.time_step = c.dt_fraction * rayleigh;
   settings.target = Box<double>(V3(-15e-3, -15e-3, -30e-3), V3(15e-3, 15e-3, 0));  // 30 mm cube
+  V3 part_lower(-15e-3, -15e-3, 0), part_upper(15e-3, 15e-3, 0);
+  if (!c.target_stl.empty()) {  // malformed files throw naming the line or byte offset
+    MeshTarget<double> part(read_stl<double>(c.target_stl));
+    part_lower = part.mesh().min_corner().cwiseMin(V3(0, 0, 0));
+    part_upper = part.mesh().max_corner().cwiseMax(V3(0, 0, 0));
+    settings.target = std::move(part);
+  }
   settings.shot_target_friction = c.friction;
   settings.shot_shot_friction = c.friction;
   settings.shot_shot_restitution = c.shot_shot_cor;
@@ -254,10 +268,11 @@ inline Scene build_scene(const Config& c) {
   settings.multi_rate.substeps = int(c.multi_rate);
   const double margin = 0.5 * c.nozzle_diameter + 2e-3;
   const V3 exit = probe.exit_point();
-  settings.domain_lower = V3(std::min(-15e-3, exit.x() - margin), std::min(-15e-3, exit.y() - margin),
-                             -2 * radius);
-  settings.domain_upper = V3(std::max(15e-3, exit.x() + margin), std::max(15e-3, exit.y() + margin),
-                             exit.z() + margin);
+  settings.domain_lower = V3(std::min(part_lower.x(), exit.x() - margin),
+                             std::min(part_lower.y(), exit.y() - margin), part_lower.z() - 2 * radius);
+  settings.domain_upper = V3(std::max(part_upper.x(), exit.x() + margin),
+                             std::max(part_upper.y(), exit.y() + margin),
+                             std::max(part_upper.z(), exit.z()) + margin);
   // An explicit Hertz step needs enough steps per contact (integrate/binary_impact.hpp: at
   // least 4); the fastest contact is shot-shot head-on at 2 v_i (shorter than shot-target at v_i).
   const auto shot_pair = sphere_sphere(steel, radius, probe.shot_mass(), steel, radius,
@@ -311,7 +326,9 @@ inline nlohmann::json settings_json(const Config& c, const Scene& scene) {
           {"no_shot_shot", c.no_shot_shot},
           {"gravity", false},
           {"contact_law", "Hertz-Mindlin, exact-restitution damping"},
-          {"target", "30 mm cube, top face at z = 0 (geometry/walls.hpp Box: faces, edges, corners)"},
+          {"target", c.target_stl.empty()
+                         ? "30 mm cube, top face at z = 0 (geometry/walls.hpp Box: faces, edges, corners)"
+                         : "triangle mesh " + c.target_stl + " (faces, edges, vertices; sampled by dt)"},
           {"domain_lower_m", {s.domain_lower.x(), s.domain_lower.y(), s.domain_lower.z()}},
           {"domain_upper_m", {s.domain_upper.x(), s.domain_upper.y(), s.domain_upper.z()}}};
 }

@@ -31,6 +31,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <span>
 #include <string>
 #include <unordered_map>
@@ -400,6 +401,30 @@ private:
   std::vector<std::uint32_t> cell_triangles_;
   std::vector<std::array<int, 3>> triangle_first_cell_;
   std::vector<Vector3> triangle_lower_, triangle_upper_;  // bounding box of each triangle
+};
+
+/// A triangle mesh as a scene's target (scene/simulation.hpp's TargetGeometry): the mesh is
+/// shared, so copying scene settings copies a pointer. `gap` is a lower bound of the distance
+/// from a sphere to the surface (to the mesh's bounding box), the cheap test that lets the
+/// scene skip shots far from the part.
+template <class T = double>
+class MeshTarget {
+public:
+  using Vector3 = Eigen::Matrix<T, 3, 1>;
+  explicit MeshTarget(TriangleMesh<T> mesh)
+      : mesh_(std::make_shared<const TriangleMesh<T>>(std::move(mesh))) {}
+
+  [[nodiscard]] const TriangleMesh<T>& mesh() const noexcept { return *mesh_; }
+  [[nodiscard]] T gap(const Vector3& centre, T radius) const {
+    return (centre - centre.cwiseMax(mesh_->min_corner()).cwiseMin(mesh_->max_corner())).norm() -
+           radius;
+  }
+  void append_contacts(const Vector3& centre, T radius, std::vector<WallContact<T>>& out) const {
+    mesh_->append_contacts(centre, radius, out);
+  }
+
+private:
+  std::shared_ptr<const TriangleMesh<T>> mesh_;
 };
 
 }  // namespace peendem

@@ -56,6 +56,7 @@
 #include "peendem/core/material.hpp"
 #include "peendem/core/particles.hpp"
 #include "peendem/emit/emitter.hpp"
+#include "peendem/geometry/mesh.hpp"
 #include "peendem/geometry/walls.hpp"
 #include "peendem/integrate/binary_impact.hpp"
 #include "peendem/integrate/multi_rate.hpp"
@@ -65,9 +66,11 @@
 
 namespace peendem {
 
-/// The walls a scene's target can be.
+/// The walls a scene's target can be: an analytic wall, or a triangle mesh (a real part, read
+/// from STL by geometry/stl.hpp) whose contacts (faces, edges, vertices, several at once in a
+/// concave corner) are sampled by dt: resolved contacts need a wall that reports its gap.
 template <class T = double>
-using TargetGeometry = std::variant<Plane<T>, Rectangle<T>, Box<T>>;
+using TargetGeometry = std::variant<Plane<T>, Rectangle<T>, Box<T>, MeshTarget<T>>;
 
 template <class T = double>
 struct SceneSettings {
@@ -203,7 +206,11 @@ public:
   };
   using TargetEpisode = detail::ContactEpisode<T, Law, TargetStart>;
   using PairEpisode = detail::ContactEpisode<T, Law, PairStart>;
-  using target_contact_storage = std::unordered_map<id_type, TargetEpisode>;
+  /// Shot-target episodes keyed by {shot id, feature}: feature 0 for an analytic wall (one
+  /// contact per shot, continuing over its edges), the mesh's feature id for a mesh target.
+  using TargetKey = detail::PairIdKey;
+  using target_contact_storage =
+      std::unordered_map<TargetKey, TargetEpisode, detail::PairIdKeyHash>;
   /// Empty when the pair source finds no pairs.
   using pair_contact_storage =
       std::conditional_t<has_shot_shot,
@@ -583,31 +590,53 @@ private:
       const WallContact<T> contact = wall.contact(centre, radius);
       if (keep) wall_contacts_[i] = contact;  // positions do not change before the next drift
       if (!contact.touching()) continue;
-      note_overlap(contact.overlap / radius, store_.id(i));
       if (!resolved_.empty() && resolved_.count(store_.id(i))) continue;  // on its trajectory
-      const Vector3& normal = contact.normal;
-      const T arm = radius - contact.overlap / 2;
-      const Vector3 w = store_.angular_velocity[i];
-      const Vector3 v_centre = store_.velocity[i];
-      const Vector3 v_rel = v_centre - (arm * w).cross(normal);
-      auto [it, started] = target_.try_emplace(store_.id(i));
-      TargetEpisode& e = it->second;
-      if (started) start_target_episode(e, i, v_centre, contact);
-      const auto f =
-          law_.evaluate(e.coefficients, kinematics(contact.overlap, normal, v_rel), e.history, dt);
-      const Vector3 force(f.total.x, f.total.y, f.total.z);
-      const Vector3 ft(f.tangential.x, f.tangential.y, f.tangential.z);
-      const Vector3 torque = -arm * normal.cross(ft);
-      store_.force[i] += force;
-      store_.torque[i] += torque;
-      e.peak_normal_force = std::max(e.peak_normal_force, T(f.normal_force));
-      e.last_step = steps_;
-      ++e.steps_in_contact;
-      e.index_i = std::uint32_t(i);
-      e.id_i = store_.id(i);
-      e.force_i = force;
-      e.torque_i = torque;
+      apply_target_contact(i, contact, 0);
     }
+  }
+
+  /// A mesh target: every contact of each shot near the part, sampled by dt.
+  void target_contacts(const MeshTarget<T>& target) {
+    const std::size_t n = store_.size();
+    const T dt = settings_.time_step;
+    for (std::size_t i = 0; i < n; ++i) {
+      const T radius = store_.radius(i);
+      const Vector3 centre = store_.position[i];
+      if (target.gap(centre, radius) > T(2) * dt * store_.velocity[i].norm()) continue;
+      mesh_contacts_.clear();
+      target.append_contacts(centre, radius, mesh_contacts_);
+      for (const WallContact<T>& contact : mesh_contacts_)
+        apply_target_contact(i, contact, contact.feature);
+    }
+  }
+
+  /// Force, torque and episode of one shot-target contact (touching).
+  void apply_target_contact(std::size_t i, const WallContact<T>& contact, std::uint64_t feature) {
+    const T dt = settings_.time_step;
+    const T radius = store_.radius(i);
+    note_overlap(contact.overlap / radius, store_.id(i));
+    const Vector3& normal = contact.normal;
+    const T arm = radius - contact.overlap / 2;
+    const Vector3 w = store_.angular_velocity[i];
+    const Vector3 v_centre = store_.velocity[i];
+    const Vector3 v_rel = v_centre - (arm * w).cross(normal);
+    auto [it, started] = target_.try_emplace(TargetKey{store_.id(i), feature});
+    TargetEpisode& e = it->second;
+    if (started) start_target_episode(e, i, v_centre, contact);
+    const auto f =
+        law_.evaluate(e.coefficients, kinematics(contact.overlap, normal, v_rel), e.history, dt);
+    const Vector3 force(f.total.x, f.total.y, f.total.z);
+    const Vector3 ft(f.tangential.x, f.tangential.y, f.tangential.z);
+    const Vector3 torque = -arm * normal.cross(ft);
+    store_.force[i] += force;
+    store_.torque[i] += torque;
+    e.peak_normal_force = std::max(e.peak_normal_force, T(f.normal_force));
+    e.last_step = steps_;
+    ++e.steps_in_contact;
+    e.index_i = std::uint32_t(i);
+    e.id_i = store_.id(i);
+    e.force_i = force;
+    e.torque_i = torque;
   }
 
   void start_target_episode(TargetEpisode& e, std::size_t i, const Vector3& v,
@@ -775,7 +804,7 @@ private:
     const auto keep = [&](id_type id) {
       if (const std::size_t i = store_.index_of(id); i < na) active_[i] = 1;
     };
-    for (const auto& [id, e] : target_) keep(id);
+    for (const auto& [key, e] : target_) keep(key.lo);
     for (const auto& [id, c] : resolved_) keep(id);
     if constexpr (has_shot_shot)
       for (const auto& [key, e] : shot_) {
@@ -1061,6 +1090,9 @@ private:
     }
   }
 
+  /// A mesh reports no gap to predict the touch from: its contacts are all sampled by dt.
+  void resolve_new_target_contacts(const MeshTarget<T>&) {}
+
   /// After the last kick: shots that will touch a face of the target within the next step and
   /// have no other shot in reach get their contact integrated now, from the exact touch.
   template <class Wall>
@@ -1073,7 +1105,7 @@ private:
       const WallContact<T>& c = wall_contacts_[i];  // from this step's force evaluation
       const T gap = -c.overlap, approach = -v.dot(c.normal);
       if (!(gap >= T(0)) || !(approach > T(0)) || gap > approach * dt) continue;
-      if (target_.count(store_.id(i)) || resolved_.count(store_.id(i))) continue;
+      if (target_.count(TargetKey{store_.id(i), 0}) || resolved_.count(store_.id(i))) continue;
       candidates_.push_back(std::uint32_t(i));
     }
     if (candidates_.empty()) return;
@@ -1167,7 +1199,7 @@ private:
     for (const id_type id : aborted_) {
       const auto it = resolved_.find(id);
       const std::size_t i = store_.index_of(id);
-      TargetEpisode& e = target_[id];
+      TargetEpisode& e = target_[TargetKey{id, 0}];
       e.extra.impact = it->second.impact;
       e.work = it->second.work;
       e.peak_normal_force = T(0);
@@ -1194,11 +1226,12 @@ private:
   void end_episodes() {
     const T dt = settings_.time_step;
     ended_target_.clear();
-    for (const auto& [id, e] : target_)
-      if (e.last_step != steps_) ended_target_.push_back(id);
+    for (const auto& [key, e] : target_)
+      if (e.last_step != steps_) ended_target_.push_back(key);
     std::sort(ended_target_.begin(), ended_target_.end());
-    for (const id_type id : ended_target_) {
-      const auto it = target_.find(id);
+    for (const TargetKey& key : ended_target_) {
+      const auto it = target_.find(key);
+      const id_type id = key.lo;
       TargetImpact<T> r = it->second.extra.impact;
       r.peak_normal_force = it->second.peak_normal_force;
       r.duration = T(it->second.steps_in_contact) * dt;
@@ -1270,7 +1303,8 @@ private:
   std::vector<WallContact<T>> wall_contacts_;
   std::size_t resolved_impacts_ = 0, aborted_resolved_ = 0;
   [[no_unique_address]] pair_contact_storage shot_{};
-  std::vector<id_type> ended_target_;
+  std::vector<TargetKey> ended_target_;
+  std::vector<WallContact<T>> mesh_contacts_;
   [[no_unique_address]] std::conditional_t<has_shot_shot, std::vector<detail::PairIdKey>,
                                            detail::Empty<2>> ended_pairs_{};
   EnergyLedger<T> energy_;
