@@ -19,6 +19,20 @@ inline void radix_sort(std::vector<std::uint64_t>& keys, std::vector<std::uint64
                        std::vector<std::uint32_t>* spare_payload, std::size_t n, int bits,
                        std::vector<std::size_t>& histogram) {
   if (n < 2 || bits <= 0) return;
+  if (n <= 64) {  // a few keys: insertion sort (stable), not histograms of 2^11 buckets
+    for (std::size_t i = 1; i < n; ++i) {
+      const std::uint64_t key = keys[i];
+      const std::uint32_t carried = payload ? (*payload)[i] : 0;
+      std::size_t j = i;
+      for (; j > 0 && keys[j - 1] > key; --j) {
+        keys[j] = keys[j - 1];
+        if (payload) (*payload)[j] = (*payload)[j - 1];
+      }
+      keys[j] = key;
+      if (payload) (*payload)[j] = carried;
+    }
+    return;
+  }
   // Digits of at most 11 bits (a 16 KiB histogram stays in L1), balanced over the passes.
   const int passes = (bits + 10) / 11;
   const int digit_bits = (bits + passes - 1) / passes;
