@@ -1,8 +1,14 @@
 find_package(CLI11 REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
-find_package(Boost 1.71 REQUIRED)  # header-only Boost.Math: Student t quantile
-find_package(NLopt REQUIRED)       # Debian libnlopt-cxx-dev: NLopt::nlopt with the C++ API
+# Boost.Math (Debian libboost-dev, header-only: the Student t quantile) and NLopt (Debian
+# libnlopt-cxx-dev: NLopt::nlopt with the C++ API); without them the program is left out.
+find_package(Boost 1.71 QUIET)
+find_package(NLopt QUIET)
+if(NOT Boost_FOUND OR NOT NLopt_FOUND)
+  message(STATUS "peen_optimise: not built (needs Boost headers and NLopt: libboost-dev libnlopt-cxx-dev)")
+  return()
+endif()
 
 # MPI is optional (examples/common/mpi_batch.hpp); the same switch as peen_study's.
 option(PEENDEM_EXAMPLES_WITH_MPI "Build peen_study and peen_optimise with MPI when found" ON)

@@ -1,7 +1,13 @@
 find_package(CLI11 REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
-find_package(Boost 1.71 REQUIRED)  # header-only Boost.Math: Student t quantile
+# Boost.Math (Debian libboost-dev, header-only): the Student t quantile; without it the
+# program is left out.
+find_package(Boost 1.71 QUIET)
+if(NOT Boost_FOUND)
+  message(STATUS "peen_study: not built (needs the Boost headers: libboost-dev)")
+  return()
+endif()
 
 # MPI is optional: with it the study's runs spread over `mpirun -np N` ranks; without, the same
 # program runs them serially (examples/common/mpi_batch.hpp).
