@@ -49,3 +49,10 @@ if(PEENDEM_BUILD_TESTS)
   set_tests_properties(examples.shot_peening_angle_study PROPERTIES
     PASS_REGULAR_EXPRESSION "angle_study: (wrote|gnuplot not found)")
 endif()
+# Leak check (issue: reliability): in the ASan build (PEENDEM_SANITIZE) LeakSanitizer runs at
+# exit; 2000 shots of the paper's scene must end with exit code 0 (a leak makes it non-zero).
+if(PEENDEM_BUILD_TESTS AND PEENDEM_SANITIZE)
+  add_test(NAME shot_peening.leak COMMAND shot_peening --shots 2000 --json)
+  set_tests_properties(shot_peening.leak PROPERTIES
+    ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1" TIMEOUT 1800)
+endif()

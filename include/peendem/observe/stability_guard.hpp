@@ -21,7 +21,8 @@
 //                       (Hertz assumes delta << R; the paper's 100 m/s impact reaches 0.095)
 //   TunnellingGuard     |v| dt > max_step_fraction * radius (a shot could cross a thin wall or
 //                       the contact zone between two steps), or a centre behind the target face
-//                       (inside the Box, behind a Plane, behind a Rectangle within its extent)
+//                       (inside the Box, behind a Plane, behind a Rectangle within its extent;
+//                       a mesh target gets the step check only)
 //   EnergyGrowthGuard   every `check_every_steps` steps: kinetic energy above what a dissipative
 //                       scene can hold, emitted - removed + gravity work (EnergyLedger), by more
 //                       than `relative_tolerance` of the energy emitted (contacts that make
@@ -200,6 +201,11 @@ private:
          << " m (limit: in front of the face)";
     detail::throw_guard(kind, sim, sim.particles().id(i), what.str());
   }
+
+  /// Other targets (a triangle mesh: open or closed, one- or two-sided) have no inside test
+  /// here; the step-length check still applies to them.
+  template <class Sim, class Wall>
+  static void check_behind(const Sim&, const Wall&) {}
 
   template <class Sim>
   static void check_behind(const Sim& sim, const Plane<T>& plane) {
