@@ -56,3 +56,15 @@ if(PEENDEM_BUILD_TESTS AND PEENDEM_SANITIZE)
   set_tests_properties(shot_peening.leak PROPERTIES
     ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1" TIMEOUT 1800)
 endif()
+# A part from STL as the target: the default cube as 12 triangles; a malformed file names its line.
+if(PEENDEM_BUILD_TESTS)
+  add_test(NAME examples.shot_peening_target_stl
+           COMMAND shot_peening --shots 60 --json --target-stl ${CMAKE_CURRENT_SOURCE_DIR}/cube_30mm.stl)
+  set_tests_properties(examples.shot_peening_target_stl PROPERTIES
+    PASS_REGULAR_EXPRESSION "\"target\":\"triangle mesh.*\"shot_target_collisions\":[1-9][0-9]*,")
+  add_test(NAME examples.shot_peening_target_stl_malformed
+           COMMAND shot_peening --shots 5 --target-stl
+                   ${PROJECT_SOURCE_DIR}/tests/data/geometry/tetrahedron_missing_vertex.stl)
+  set_tests_properties(examples.shot_peening_target_stl_malformed PROPERTIES
+    PASS_REGULAR_EXPRESSION "tetrahedron_missing_vertex.stl: line 20: expected 'vertex'")
+endif()
