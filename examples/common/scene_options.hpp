@@ -19,12 +19,15 @@
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
+#include <fstream>
+#include <iterator>
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <stdexcept>
 #include <string>
 #include <toml++/toml.h>
+#include <variant>
 
 #include "peendem/contact/contact_law.hpp"
 #include "peendem/core/error.hpp"
@@ -99,6 +102,49 @@ inline std::string string_of(const toml::node& node, const std::string& key) {
   throw config_error(key + ": expected a string, got " + type_name(node));
 }
 }  // namespace detail
+
+/// Rejects a byte >= 0x80 outside strings and comments, naming the line: Debian's toml++ 3.3
+/// reaches undefined behaviour on some such input (upstream issues 190 and 295; found by
+/// tests/fuzz/fuzz_scene_toml.cpp), and no scene key is non-ASCII.
+inline void require_ascii_outside_strings(std::string_view text, const std::string& source) {
+  enum { plain, comment, basic, literal, basic_multi, literal_multi } state = plain;
+  std::size_t line = 1;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const char ch = text[i];
+    const auto ahead = [&](std::string_view s) { return text.substr(i, s.size()) == s; };
+    if (ch == '\n') {
+      ++line;
+      if (state == comment || state == basic || state == literal) state = plain;
+      continue;
+    }
+    switch (state) {
+      case plain:
+        if (static_cast<unsigned char>(ch) >= 0x80)
+          throw config_error(source + ":" + std::to_string(line) +
+                             ": non-ASCII character outside a string or comment");
+        if (ch == '#') state = comment;
+        else if (ahead("\"\"\"")) state = basic_multi, i += 2;
+        else if (ahead("'''")) state = literal_multi, i += 2;
+        else if (ch == '"') state = basic;
+        else if (ch == '\'') state = literal;
+        break;
+      case basic:
+      case basic_multi:
+        if (ch == '\\') ++i;  // an escape: the next character is not a quote
+        else if (state == basic && ch == '"') state = plain;
+        else if (state == basic_multi && ahead("\"\"\"")) state = plain, i += 2;
+        break;
+      case literal:
+        if (ch == '\'') state = plain;
+        break;
+      case literal_multi:
+        if (ahead("'''")) state = plain, i += 2;
+        break;
+      case comment:
+        break;
+    }
+  }
+}
 
 /// Applies a parsed TOML table to the config; unknown keys and wrong types name the key.
 inline void apply_toml(const toml::table& table, Config& c, const std::string& source) {
@@ -201,8 +247,12 @@ public:
                  c, "program defaults");
     if (!scene_file_.empty()) {
       toml::table table;
+      std::ifstream in(scene_file_, std::ios::binary);
+      if (!in) throw config_error(scene_file_ + ": cannot be read");
+      const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+      require_ascii_outside_strings(text, scene_file_);
       try {
-        table = toml::parse_file(scene_file_);
+        table = toml::parse(std::string_view(text), std::string_view(scene_file_));
       } catch (const toml::parse_error& e) {
         std::ostringstream where;
         where << scene_file_ << ":" << e.source().begin.line << ": " << e.description();
@@ -292,18 +342,34 @@ inline peendem::PairProperties<double> shot_target_pair(const Scene& scene) {
   return peendem::sphere_wall(steel, scene.shot_radius, scene.shot_mass, steel);
 }
 
+/// The restitution model chosen at run time among the three the examples offer, as one type:
+/// the programs then instantiate one scene per pair source instead of three (compile time and
+/// binary size). A library user composes the one model a scene needs at compile time; here the
+/// spot counter runs for the fixed CoR too (the impact log then carries the spot counts).
+struct ChosenRestitution {
+  static constexpr bool needs_spot_count = true;
+  static constexpr bool needs_impact_conditions = false;  // none of the three reads them
+  std::variant<peendem::FixedRestitution<double>, peendem::ImpactCountTable<double>,
+               peendem::HardeningCurve<double>>
+      model;
+  [[nodiscard]] double normal(const peendem::ImpactInfo<double>& impact) const {
+    return std::visit([&](const auto& m) { return double(m.normal(impact)); }, model);
+  }
+  [[nodiscard]] double tangential(const peendem::ImpactInfo<double>& impact) const {
+    return std::visit([&](const auto& m) { return double(m.tangential(impact)); }, model);
+  }
+};
+
 /// Calls f(restitution, pairs) with the restitution model and pair source the config names.
 template <class F>
 decltype(auto) with_scene_policies(const Config& c, const Scene& scene, F&& f) {
   using namespace peendem;
   const double skin = 0.25 * scene.shot_radius;
-  const auto dispatch = [&](auto restitution) {
-    if (c.no_shot_shot) return f(restitution, NoPairs{});
-    return f(restitution, HashedCellList<double>(skin));
-  };
-  if (c.restitution == "fixed") return dispatch(FixedRestitution<double>(c.cor));
-  if (c.restitution == "table") return dispatch(ImpactCountTable<double>{});
-  return dispatch(HardeningCurve<double>{});
+  ChosenRestitution restitution{HardeningCurve<double>{}};
+  if (c.restitution == "fixed") restitution.model = FixedRestitution<double>(c.cor);
+  if (c.restitution == "table") restitution.model = ImpactCountTable<double>{};
+  if (c.no_shot_shot) return f(restitution, NoPairs{});
+  return f(restitution, HashedCellList<double>(skin));
 }
 
 /// The "settings" block of the JSON summary.

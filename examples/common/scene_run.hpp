@@ -11,6 +11,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <filesystem>
 #include <nlohmann/json.hpp>
 #include <numbers>
 #include <optional>
@@ -19,7 +20,9 @@
 #include <vector>
 
 #include "peendem/io/coverage.hpp"
+#include "peendem/observe/impact_csv_stream.hpp"
 #include "peendem/observe/impact_log.hpp"
+#include "peendem/observe/stability_guard.hpp"
 #include "peendem/observe/speed_windows.hpp"
 #include "peendem/observe/statistics.hpp"
 #include "scene_options.hpp"
@@ -75,6 +78,28 @@ inline std::string pooled_matrix(const peendem::CoverageMap<double>& map, std::s
   return out.str();
 }
 
+/// With --out DIR: the impact log streamed to DIR/impacts.csv while the scene runs, flushed
+/// every 64 impacts and when a guard stops the run, so a killed or stopped run leaves a
+/// complete, parseable log up to its last flush (observe/impact_csv_stream.hpp); the same bytes
+/// as ImpactLog::write_csv at the end. Without --out: nothing.
+class OutImpactStream {
+public:
+  explicit OutImpactStream(const std::string& out) {
+    if (out.empty()) return;
+    std::filesystem::create_directories(out);
+    stream_.emplace(std::filesystem::path(out) / "impacts.csv");
+  }
+  void on_target_impact(const peendem::TargetImpact<double>& impact) {
+    if (stream_) stream_->on_target_impact(impact);
+  }
+  void flush() {
+    if (stream_) stream_->flush();
+  }
+
+private:
+  std::optional<peendem::ImpactCsvStream<double>> stream_;
+};
+
 /// Runs the scene with the given restitution model and pair source. `plots` keeps what the
 /// plots need; `progress` shows the terminal progress line (only when stderr is a terminal).
 template <class Restitution, class Pairs>
@@ -85,7 +110,8 @@ SceneResults run_scene(const Config& c, const Scene& scene, Restitution restitut
                  CircularNozzle<double>(scene.nozzle), ImpactLog<double>{}, CollisionCounter{},
                  EnergyDissipation<double>{}, ImpactSpeedStatistics<double>(c.velocity),
                  ImpactSpeedWindows<double>(c.velocity),
-                 CoverageHistory<double>(footprint_map(c), shot_target_pair(scene)));
+                 CoverageHistory<double>(footprint_map(c), shot_target_pair(scene)),
+                 OutImpactStream(c.out), DefaultStabilityGuard<double>{});
   TerminalProgress terminal(c.shots, [](const auto& s) {
     return s.template observer<CollisionCounter>().shot_target;
   });

@@ -68,3 +68,11 @@ if(PEENDEM_BUILD_TESTS)
   set_tests_properties(examples.shot_peening_target_stl_malformed PROPERTIES
     PASS_REGULAR_EXPRESSION "tetrahedron_missing_vertex.stl: line 20: expected 'vertex'")
 endif()
+# A scene file with a non-ASCII key (toml++ 3.3 would reach undefined behaviour) is rejected by line.
+if(PEENDEM_BUILD_TESTS)
+  add_test(NAME examples.shot_peening_non_ascii_key
+           COMMAND shot_peening --shots 5
+                   ${PROJECT_SOURCE_DIR}/tests/fuzz/corpus/scene_toml/known_tomlplusplus_190_bare_unicode_key.toml)
+  set_tests_properties(examples.shot_peening_non_ascii_key PROPERTIES
+    PASS_REGULAR_EXPRESSION "known_tomlplusplus_190_bare_unicode_key.toml:[0-9]+: non-ASCII character outside a string or comment")
+endif()

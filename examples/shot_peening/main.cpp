@@ -139,15 +139,14 @@ int run(int argc, char** argv) {
   if (!c.out.empty()) {
     const std::filesystem::path dir(c.out);
     std::filesystem::create_directories(dir);
-    std::ofstream csv(dir / "impacts.csv");
-    csv << r.csv;
+    // impacts.csv was streamed during the run (scene_run.hpp, OutImpactStream).
     std::ofstream summary(dir / "summary.json");
     summary << j.dump(2) << '\n';
     std::ofstream coverage(dir / "coverage.csv");
     coverage << r.coverage_csv;
     std::ofstream map(dir / "coverage_map.csv");
     map << r.coverage_map_csv;
-    if (!csv || !summary || !coverage || !map)
+    if (!summary || !coverage || !map)
       throw config_error("out: could not write to " + dir.string());
   }
   if (plots)

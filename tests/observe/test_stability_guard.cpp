@@ -192,15 +192,16 @@ TEST_CASE("finite_state: states made non-finite between steps from outside") {
     CHECK(contains(m, "'finite_state': shot 1, step 4,"));
     CHECK(contains(m, "angular_velocity = (0, inf, 0) is not finite"));
   }
-  {  // a velocity drifts the shot to a NaN position, which the scene removes: the ledger shows it
+  {  // a velocity drifts the shot to a NaN position, which fails every domain test: the scene
+     // itself stops there, naming the shot, instead of removing it as if it had left
     auto sim = free_flight(FiniteStateGuard<double>{});
     sim.run(steps(3));
     sim.particles().velocity.set(0, V3(std::numeric_limits<double>::quiet_NaN(), 0, -10));
     const std::string m = guard_message([&] { sim.run(steps(10)); });
     CAPTURE(m);
-    CHECK(contains(m, "'finite_state': shot unknown (removed from the scene), step 4,"));
-    CHECK(contains(m, "energy ledger removed = nan J is not finite"));
-    CHECK(sim.particles().size() == 1);
+    CHECK(contains(m, "shot 0 at step 4"));
+    CHECK(contains(m, "non-finite state: position (nan, 0,"));
+    CHECK(sim.particles().size() == 2);  // nothing was removed
   }
 }
 

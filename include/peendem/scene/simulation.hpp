@@ -499,6 +499,7 @@ private:
   void remove_outside() {
     for (std::size_t i = store_.size(); i-- > 0;) {
       if (inside_domain(Vector3(store_.position[i]))) continue;
+      require_finite_state(store_, i);
       energy_.removed += kinetic_energy_of(i);
       ++shots_removed_;
       resolved_.erase(store_.id(i));  // (a shot on a resolved contact is at the target)
@@ -710,6 +711,7 @@ private:
     check_speed_cap(v_cap);
     for (std::size_t i = ballistic_.size(); i-- > 0;) {
       if (inside_domain(Vector3(ballistic_.position[i]))) continue;
+      require_finite_state(ballistic_, i);
       energy_.removed += kinetic_energy_of(ballistic_, i);
       ++shots_removed_;
       ballistic_.remove_at(i);
@@ -993,6 +995,17 @@ private:
     const T length2 = ab.squaredNorm();
     const T t = length2 > T(0) ? std::clamp((x - a).dot(ab) / length2, T(0), T(1)) : T(0);
     return (x - (a + t * ab)).norm();
+  }
+
+  /// A shot with a NaN or infinite position fails every domain test: stop with a diagnostic
+  /// instead of removing it as if it had left.
+  void require_finite_state(const ParticleStore<T>& s, std::size_t i) const {
+    const Vector3 x = s.position[i], v = s.velocity[i];
+    if (std::isfinite(x.sum()) && std::isfinite(v.sum())) return;
+    throw simulation_error("shot " + std::to_string(s.id(i)) + " at step " +
+                           std::to_string(steps_) + " (t = " + detail::format_value(time_) +
+                           " s) has a non-finite state: position " + detail::format_vector(x) +
+                           ", velocity " + detail::format_vector(v));
   }
 
   bool inside_domain(const Vector3& x) const noexcept {
