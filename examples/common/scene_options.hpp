@@ -9,7 +9,10 @@
 // friction 0.3 (shot-target and shot-shot), no gravity, no drag, Hertz-Mindlin contacts with
 // exact-restitution damping (continuous-time map), target = the 30 mm cube with its top face
 // at z = 0 (faces, edges, corners), shots removed when they leave a box around face and nozzle
-// or sink below the top face by more than a shot diameter.
+// or sink below the top face by more than a shot diameter. The shot diameter is a key
+// (shot_diameter, default the paper's 0.58 mm steel shot); everything sized by the shot (its
+// mass, the time step, the domain below the face, the pair skin, the coverage cell, the spot
+// counter's region of influence of one shot diameter) follows the configured value.
 #pragma once
 
 #include <unistd.h>
@@ -50,6 +53,7 @@ velocity = 100.0          # m/s
 angle = 90.0              # degrees, 90 = normal to the target
 distance = 0.020          # m, nozzle exit to target along the axis
 nozzle_diameter = 0.008   # m
+shot_diameter = 0.58e-3   # m, steel shot (7800 kg/m^3): mass = rho pi d^3 / 6
 mass_flow = 9.25          # kg/min
 restitution = "fixed"     # fixed | table | hardening
 cor = 0.4                 # shot-target CoR for "fixed"
@@ -67,6 +71,7 @@ json = false
 
 struct Config {
   double velocity = 0, angle = 0, distance = 0, nozzle_diameter = 0, mass_flow = 0;
+  double shot_diameter = 0;  ///< m
   std::string restitution;
   double cor = 0, shot_shot_cor = 0, friction = 0, dt_fraction = 0;
   std::int64_t shots = 0, seed = 0, multi_rate = 0;
@@ -155,6 +160,7 @@ inline void apply_toml(const toml::table& table, Config& c, const std::string& s
     else if (key == "angle") c.angle = number_of(node, key);
     else if (key == "distance") c.distance = number_of(node, key);
     else if (key == "nozzle_diameter") c.nozzle_diameter = number_of(node, key);
+    else if (key == "shot_diameter") c.shot_diameter = number_of(node, key);
     else if (key == "mass_flow") c.mass_flow = number_of(node, key);
     else if (key == "restitution") c.restitution = string_of(node, key);
     else if (key == "cor") c.cor = number_of(node, key);
@@ -175,11 +181,23 @@ inline void apply_toml(const toml::table& table, Config& c, const std::string& s
 /// Range checks; messages name the key (peendem::invalid_argument) or say the allowed values.
 inline void validate(const Config& c) {
   using namespace peendem;
-  const double diameter = 0.58e-3;
   require_in("velocity", c.velocity, 0.0, bound::open, 1000.0, bound::closed);  // m/s
   require_in("angle", c.angle, 0.0, bound::open, 90.0, bound::closed);          // degrees
-  require_in("distance", c.distance, diameter, bound::open, 1.0, bound::closed);  // m
-  require_in("nozzle_diameter", c.nozzle_diameter, diameter, bound::open, 0.1, bound::closed);
+  // Shot diameter (m): (0.05 mm, 5 mm] brackets the media peened with (micro-shot from about
+  // 0.05 mm to cast steel shot of about 2.8 mm) with room on both sides; below it the Rayleigh
+  // step (proportional to the radius) makes runs very long, above it a shot is no longer small
+  // against the 30 mm target and the nozzle. The shot must also fit in the bore.
+  constexpr double smallest_shot = 0.05e-3, largest_shot = 5e-3;
+  require_in("shot_diameter", c.shot_diameter, smallest_shot, bound::open, largest_shot, bound::closed);
+  require_in("nozzle_diameter", c.nozzle_diameter, 0.0, bound::open, 0.1, bound::closed);
+  if (!(c.shot_diameter < c.nozzle_diameter)) {
+    using peendem::detail::format_value;
+    peendem::detail::throw_out_of_range(
+        "shot_diameter", format_value(c.shot_diameter),
+        "(" + format_value(smallest_shot) + ", " + format_value(std::min(largest_shot, c.nozzle_diameter)) +
+            "): below nozzle_diameter = " + format_value(c.nozzle_diameter) + " (the shot must fit in the bore)");
+  }
+  require_in("distance", c.distance, c.shot_diameter, bound::open, 1.0, bound::closed);  // m
   require_in("mass_flow", c.mass_flow, 0.0, bound::open, 1000.0, bound::closed);  // kg/min
   if (c.restitution != "fixed" && c.restitution != "table" && c.restitution != "hardening")
     throw config_error("restitution = \"" + c.restitution +
@@ -209,6 +227,9 @@ public:
     add(app.add_option("--distance", f.distance, "nozzle-target distance (m)"), [](Config& c, const Config& f) { c.distance = f.distance; });
     add(app.add_option("--nozzle-diameter", f.nozzle_diameter, "nozzle inner diameter (m)"),
         [](Config& c, const Config& f) { c.nozzle_diameter = f.nozzle_diameter; });
+    add(app.add_option("--shot-diameter", f.shot_diameter,
+                       "steel shot diameter (m), in (5e-05, 0.005] and below the nozzle's"),
+        [](Config& c, const Config& f) { c.shot_diameter = f.shot_diameter; });
     add(app.add_option("--mass-flow", f.mass_flow, "mass flow rate (kg/min)"), [](Config& c, const Config& f) { c.mass_flow = f.mass_flow; });
     add(app.add_option("--restitution", f.restitution,
                        "shot-target CoR: fixed | table (paper Table 1 by impact count) "
@@ -276,7 +297,8 @@ private:
 };
 
 /// The scene a config describes: the nozzle (aimed at the origin, shots travelling along +x
-/// when oblique) and the settings (the 30 mm cube, top face z = 0, domain, time step).
+/// when oblique; shots of c.shot_diameter, their mass from the steel density) and the settings
+/// (the 30 mm cube, top face z = 0, domain, time step, region of influence one shot diameter).
 struct Scene {
   peendem::SceneSettings<double> settings;
   peendem::CircularNozzleParameters<double> nozzle;
@@ -291,6 +313,8 @@ inline Scene build_scene(const Config& c) {
   auto& nozzle = scene.nozzle;
   nozzle = paper_nozzle_parameters<double>(c.velocity, c.angle);
   nozzle.inner_diameter = c.nozzle_diameter;
+  nozzle.shot_radius = 0.5 * c.shot_diameter;
+  nozzle.shot_density = steel.density();
   nozzle.distance = c.distance;
   nozzle.mass_flow_rate = c.mass_flow / 60.0;
   nozzle.seed = std::uint64_t(c.seed);
@@ -316,7 +340,9 @@ inline Scene build_scene(const Config& c) {
   settings.shot_shot_restitution = c.shot_shot_cor;
   settings.shot_limit = std::size_t(c.shots);
   settings.multi_rate.substeps = int(c.multi_rate);
-  const double margin = 0.5 * c.nozzle_diameter + 2e-3;
+  settings.influence_radius = c.shot_diameter;  // the paper's: one shot diameter
+  // Around the nozzle exit: 2 mm (3.4 paper shot diameters), at least two shot diameters.
+  const double margin = 0.5 * c.nozzle_diameter + std::max(2e-3, 2 * c.shot_diameter);
   const V3 exit = probe.exit_point();
   settings.domain_lower = V3(std::min(part_lower.x(), exit.x() - margin),
                              std::min(part_lower.y(), exit.y() - margin), part_lower.z() - 2 * radius);
@@ -379,6 +405,8 @@ inline nlohmann::json settings_json(const Config& c, const Scene& scene) {
           {"angle", c.angle},
           {"distance", c.distance},
           {"nozzle_diameter", c.nozzle_diameter},
+          {"shot_diameter", c.shot_diameter},
+          {"mass_per_shot_kg", scene.shot_mass},
           {"mass_flow", c.mass_flow},
           {"restitution", c.restitution},
           {"cor", c.cor},

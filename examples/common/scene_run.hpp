@@ -52,8 +52,10 @@ struct Footprint {
 };
 inline Footprint footprint(const Config& c) {
   const double r = 0.5 * c.nozzle_diameter;
-  return {std::min(15e-3, r / std::sin(c.angle * std::numbers::pi / 180.0)), std::min(15e-3, r),
-          10e-6};  // cell ~1/10 of a dent radius at 100 m/s
+  // Cell ~1/10 of a dent radius at 100 m/s: 10 um for the paper's 0.58 mm shot, in proportion
+  // to the shot diameter (the Hertz dent radius is), at least 5 um (the map's memory).
+  const double cell = std::max(5e-6, 10e-6 * (c.shot_diameter / 0.58e-3));
+  return {std::min(15e-3, r / std::sin(c.angle * std::numbers::pi / 180.0)), std::min(15e-3, r), cell};
 }
 inline peendem::CoverageMap<double> footprint_map(const Config& c) {
   const Footprint f = footprint(c);

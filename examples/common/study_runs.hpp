@@ -7,18 +7,20 @@
 // A study file is a scene file (scene_options.hpp keys, plus `influence_radius` below) with
 // tables the programs read:
 //   [sweep]     axis = [v1, v2, ...]  or  axis = { from = a, to = b, step = s }  (or count = n)
-//               axes: velocity angle distance nozzle_diameter mass_flow restitution cor
-//               shot_shot_cor friction dt_fraction influence_radius shots multi_rate; the grid is their
-//               cartesian product, axes in this order (the first outermost).
+//               axes: velocity angle distance nozzle_diameter shot_diameter mass_flow
+//               restitution cor shot_shot_cor friction dt_fraction influence_radius shots
+//               multi_rate; the grid is their cartesian product, axes in this order (the first
+//               outermost).
 //   [study]     seeds = [1, 2, 3] or seeds = N (1..N); out = "DIR"; paper = "angle" |
 //               "distance" | "velocity" | "table2" | "figure8" (for --compare-paper);
 //               coverage_target = 0.98; plots = true
 //   [optimise]  read by peen_optimise (examples/peen_optimise), ignored here.
-// `influence_radius` (m; default 0.58e-3, the paper's one shot diameter) is the spot counter's
-// region of influence. scene_options.hpp has no key for it, so the study sets
-// SceneSettings::influence_radius after build_scene; shot_peening always runs with the default.
-// The shot diameter is not a scene option (build_scene fixes the paper's 0.58 mm), so it
-// cannot be swept.
+// `influence_radius` (m) is the spot counter's region of influence; by default one shot
+// diameter of the run (the paper's definition; build_scene sets it so, and shot_peening always
+// runs with it), so a shot_diameter sweep moves it along. Given in the file or swept, it is
+// that value whatever the shot diameter; scene_options.hpp has no key for it, so the study sets
+// SceneSettings::influence_radius after build_scene. At equal mass_flow a smaller
+// shot_diameter means more shots per second (m_dot / (rho pi d^3 / 6)).
 #pragma once
 
 #include <boost/math/distributions/students_t.hpp>
@@ -44,7 +46,10 @@ namespace peendem_examples {
 /// The scene of one run: the scene config plus the study-only key.
 struct RunSettings {
   Config config;
-  double influence_radius = 0.58e-3;  ///< m
+  std::optional<double> influence_radius;  ///< m; empty: one shot diameter (config.shot_diameter)
+
+  /// The region of influence the run uses.
+  [[nodiscard]] double influence() const { return influence_radius.value_or(config.shot_diameter); }
 };
 
 using AxisValue = std::variant<double, std::int64_t, std::string>;
@@ -57,9 +62,9 @@ struct SweepAxis {
 /// Swept keys, in the order the grid nests them.
 inline const std::vector<std::string>& sweep_keys() {
   static const std::vector<std::string> keys{
-      "velocity", "angle",         "distance", "nozzle_diameter", "mass_flow",        "restitution",
-      "cor",      "shot_shot_cor", "friction", "dt_fraction",     "influence_radius", "shots",
-      "multi_rate"};
+      "velocity", "angle",       "distance", "nozzle_diameter", "shot_diameter", "mass_flow",
+      "restitution", "cor", "shot_shot_cor", "friction", "dt_fraction", "influence_radius",
+      "shots", "multi_rate"};
   return keys;
 }
 
@@ -141,10 +146,10 @@ inline void set_key(RunSettings& run, const std::string& key, const AxisValue& v
 /// Range checks of a run's settings (the scene's, then influence_radius); builds the scene.
 inline Scene checked_scene(const RunSettings& run) {
   validate(run.config);
-  peendem::require_in("influence_radius", run.influence_radius, 0.0, peendem::bound::open, 0.03,
+  peendem::require_in("influence_radius", run.influence(), 0.0, peendem::bound::open, 0.03,
                       peendem::bound::closed);
   Scene scene = build_scene(run.config);
-  scene.settings.influence_radius = run.influence_radius;
+  scene.settings.influence_radius = run.influence();
   return scene;
 }
 
@@ -208,10 +213,11 @@ inline StudySpec read_study(const std::string& path) {
   if (const toml::table* sweep = table["sweep"].as_table()) {
     for (const auto& [key_view, node] : *sweep) {
       const std::string key(key_view.str());
-      if (std::find(sweep_keys().begin(), sweep_keys().end(), key) == sweep_keys().end())
-        throw config_error(path + ": unknown key 'sweep." + key + "' (sweepable: velocity, angle, "
-                           "distance, nozzle_diameter, mass_flow, restitution, cor, shot_shot_cor, "
-                           "friction, dt_fraction, influence_radius, shots, multi_rate)");
+      if (std::find(sweep_keys().begin(), sweep_keys().end(), key) == sweep_keys().end()) {
+        std::string known;
+        for (const auto& k : sweep_keys()) known += (known.empty() ? "" : ", ") + k;
+        throw config_error(path + ": unknown key 'sweep." + key + "' (sweepable: " + known + ")");
+      }
       SweepAxis axis{key, {}};
       if (const toml::array* list = node.as_array()) {
         for (const auto& v : *list) axis.values.push_back(detail::axis_value(v, key));
@@ -253,9 +259,9 @@ inline std::vector<RunSettings> study_points(const StudySpec& spec) {
 /// The parameter columns of every run row: all keys that define the run (so a row says the
 /// shot_peening flags that reproduce it), then the seed.
 inline std::vector<std::string> parameter_columns() {
-  return {"velocity",      "angle",    "distance",    "nozzle_diameter", "mass_flow",
-          "restitution",   "cor",      "shot_shot_cor", "friction",      "dt_fraction",
-          "no_shot_shot",  "influence_radius", "shots",    "multi_rate"};
+  return {"velocity",      "angle",    "distance",    "nozzle_diameter", "shot_diameter",
+          "mass_flow",     "restitution", "cor",      "shot_shot_cor", "friction",
+          "dt_fraction",   "no_shot_shot", "influence_radius", "shots",  "multi_rate"};
 }
 inline std::vector<std::string> parameter_values(const RunSettings& run) {
   const Config& c = run.config;
@@ -265,9 +271,9 @@ inline std::vector<std::string> parameter_values(const RunSettings& run) {
     return out.str();
   };
   return {num(c.velocity),      num(c.angle),    num(c.distance),    num(c.nozzle_diameter),
-          num(c.mass_flow),     c.restitution,   num(c.cor),         num(c.shot_shot_cor),
-          num(c.friction),      num(c.dt_fraction), c.no_shot_shot ? "true" : "false",
-          num(run.influence_radius), std::to_string(c.shots), std::to_string(c.multi_rate)};
+          num(c.shot_diameter), num(c.mass_flow), c.restitution,     num(c.cor),
+          num(c.shot_shot_cor), num(c.friction), num(c.dt_fraction), c.no_shot_shot ? "true" : "false",
+          num(run.influence()), std::to_string(c.shots), std::to_string(c.multi_rate)};
 }
 
 /// One run's figures, in a fixed order; a figure without a value (no impact, no steady state)

@@ -33,17 +33,21 @@ if(PEENDEM_BUILD_TESTS)
   # Without shot-shot contacts every shot hits at v_i, so mean v_n = v_i sin(angle) exactly:
   # BOBYQA must go from 40 deg to the bound 90 deg; COBYLA, with v_n <= 80 m/s, to
   # asin(0.8) = 53.13 deg. Both: every evaluation inside [30, 90], best better than the start.
-  foreach(case IN ITEMS bobyqa cobyla)
+  foreach(case IN ITEMS bobyqa cobyla shot_diameter)
     add_test(NAME examples.peen_optimise_${case}
              COMMAND ${CMAKE_COMMAND} -DOPTIMISE=$<TARGET_FILE:peen_optimise>
                      -DCHECK=$<TARGET_FILE:peen_optimise_check> -DTOML=${CMAKE_CURRENT_SOURCE_DIR}/tests/${case}.toml
                      -DOUT=${CMAKE_CURRENT_BINARY_DIR}/${case} -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/optimise_test.cmake)
     set_tests_properties(examples.peen_optimise_${case} PROPERTIES TIMEOUT 300)
   endforeach()
-  set_tests_properties(examples.peen_optimise_bobyqa PROPERTIES ENVIRONMENT "EXPECT=90;TOLERANCE=1.0"
-                       PASS_REGULAR_EXPRESSION "BOBYQA")
-  set_tests_properties(examples.peen_optimise_cobyla PROPERTIES ENVIRONMENT "EXPECT=53.13010235415598;TOLERANCE=0.5"
-                       PASS_REGULAR_EXPRESSION "COBYLA")
+  # ALGORITHM: the script fails unless the output names it (a PASS_REGULAR_EXPRESSION here
+  # would make CTest ignore the script's exit code, so a failed check would pass).
+  set_tests_properties(examples.peen_optimise_bobyqa PROPERTIES ENVIRONMENT "EXPECT=90;TOLERANCE=1.0;ALGORITHM=BOBYQA")
+  set_tests_properties(examples.peen_optimise_cobyla PROPERTIES
+                       ENVIRONMENT "EXPECT=53.13010235415598;TOLERANCE=0.5;ALGORITHM=COBYLA")
+  # Energy lost ~ d^3 without shot-shot contacts: BOBYQA from 0.4 mm to the bound 1 mm.
+  set_tests_properties(examples.peen_optimise_shot_diameter PROPERTIES
+                       ENVIRONMENT "PARAMETER=shot_diameter;LOWER=0.3e-3;UPPER=1.0e-3;EXPECT=1.0e-3;TOLERANCE=0.01e-3;ALGORITHM=BOBYQA")
   add_test(NAME examples.peen_optimise_unknown_figure
            COMMAND peen_optimise ${CMAKE_CURRENT_SOURCE_DIR}/tests/unknown_figure.toml --out ${CMAKE_CURRENT_BINARY_DIR}/unknown)
   set_tests_properties(examples.peen_optimise_unknown_figure PROPERTIES
@@ -51,5 +55,5 @@ if(PEENDEM_BUILD_TESTS)
   add_test(NAME examples.peen_optimise_unknown_key
            COMMAND peen_optimise ${CMAKE_CURRENT_SOURCE_DIR}/tests/unknown_key.toml --out ${CMAKE_CURRENT_BINARY_DIR}/unknown)
   set_tests_properties(examples.peen_optimise_unknown_key PROPERTIES
-    PASS_REGULAR_EXPRESSION "unknown key 'optimise.bounds.shot_diameter'")
+    PASS_REGULAR_EXPRESSION "unknown key 'optimise.bounds.shot_hardness'")
 endif()

@@ -37,14 +37,26 @@ if(PEENDEM_BUILD_TESTS)
                    -DSHOT_PEENING=$<TARGET_FILE:shot_peening> -DTOML=${tiny}
                    -DOUT=${CMAKE_CURRENT_BINARY_DIR}/tiny -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/tiny_test.cmake)
   set_tests_properties(examples.peen_study_tiny PROPERTIES TIMEOUT 300)
-  foreach(case IN ITEMS unknown_key wrong_type bad_value unknown_sweep)
+  # 2 shot diameters x 2 seeds x 200 shots without shot-shot contacts: as the tiny study, and
+  # per row mass per shot = rho pi d^3 / 6, one impact per shot, energy m v^2 (1 - e^2) / 2.
+  add_test(NAME examples.peen_study_shot_diameter
+           COMMAND ${CMAKE_COMMAND} -DSTUDY=$<TARGET_FILE:peen_study> -DCHECK=$<TARGET_FILE:peen_study_check>
+                   -DSHOT_PEENING=$<TARGET_FILE:shot_peening> -DTOML=${CMAKE_CURRENT_SOURCE_DIR}/tests/shot_diameter.toml
+                   -DCHECK_FLAG=--shot-size -DOUT=${CMAKE_CURRENT_BINARY_DIR}/shot_diameter
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/tiny_test.cmake)
+  set_tests_properties(examples.peen_study_shot_diameter PROPERTIES TIMEOUT 300)
+  foreach(case IN ITEMS unknown_key wrong_type bad_value unknown_sweep shot_diameter_negative shot_diameter_bore)
     add_test(NAME examples.peen_study_${case}
              COMMAND peen_study ${CMAKE_CURRENT_SOURCE_DIR}/tests/${case}.toml --out ${CMAKE_CURRENT_BINARY_DIR}/${case})
   endforeach()
   set_tests_properties(examples.peen_study_unknown_key PROPERTIES PASS_REGULAR_EXPRESSION "unknown key 'study.bogus'")
   set_tests_properties(examples.peen_study_wrong_type PROPERTIES PASS_REGULAR_EXPRESSION "sweep.angle: expected a number, got string")
   set_tests_properties(examples.peen_study_bad_value PROPERTIES PASS_REGULAR_EXPRESSION "angle = 120 is outside the allowed range")
-  set_tests_properties(examples.peen_study_unknown_sweep PROPERTIES PASS_REGULAR_EXPRESSION "unknown key 'sweep.shot_diameter'")
+  set_tests_properties(examples.peen_study_unknown_sweep PROPERTIES PASS_REGULAR_EXPRESSION "unknown key 'sweep.shot_hardness'")
+  set_tests_properties(examples.peen_study_shot_diameter_negative PROPERTIES
+    PASS_REGULAR_EXPRESSION "shot_diameter = -0.0001 is outside the allowed range \\(5e-05, 0.005\\]")
+  set_tests_properties(examples.peen_study_shot_diameter_bore PROPERTIES
+    PASS_REGULAR_EXPRESSION "shot_diameter = 0.003 is outside the allowed range \\(5e-05, 0.003\\): below nozzle_diameter = 0.003")
   if(MPI_CXX_FOUND)
     # The same tiny study on 2 ranks: runs.csv and summary.csv byte for byte the serial ones.
     add_test(NAME examples.peen_study_mpi

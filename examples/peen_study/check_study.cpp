@@ -1,12 +1,17 @@
 // peen_study_check: the test of a peen_study output directory against independent values.
 //
-//   peen_study_check DIR SHOT_PEENING
+//   peen_study_check DIR SHOT_PEENING [--shot-size]
 //
 // For every row of DIR/runs.csv it runs SHOT_PEENING with the row's keys as flags and --json,
 // and checks each figure of that JSON object (without settings and wall_seconds) against the
 // row: counts exactly, reals to 1e-9 relative. For every row of DIR/summary.csv it recomputes
 // the mean over the point's runs, checks ci95_low <= mean <= ci95_high, and with two seeds the
 // half-width against the closed form t_0.975(1 dof) = tan(0.475 pi), s / sqrt(2) = |x1 - x2| / 2.
+// With --shot-size (a study of >= 2 shot diameters, fixed CoR, angle 90, no shot-shot contacts)
+// also, per row: the mass per shot shot_mass_kg / shots_emitted equals rho pi d^3 / 6 (steel,
+// 7800 kg/m^3) to 1e-12, one shot-target collision per shot and none shot-shot, and the energy
+// lost per shot equals m v_i^2 (1 - e^2) / 2 to 1e-4 (the integrated contact's CoR; measured
+// 4e-6 at 0.4 and 0.8 mm).
 // Prints what it checked; exit 1 on the first mismatch.
 #include <cmath>
 #include <cstdio>
@@ -64,16 +69,56 @@ bool close(double a, double b, double relative) {
   return std::abs(a - b) <= relative * std::max(std::abs(a), std::abs(b));
 }
 
-int check(const std::string& dir, const std::string& program) {
+std::string text(double v) {
+  std::ostringstream out;
+  out.precision(12);
+  out << v;
+  return out.str();
+}
+
+/// The --shot-size checks (see the file comment); throws on a mismatch.
+void check_shot_size(const Table& runs) {
+  std::map<double, double> rate;  // shot diameter -> shots per second at the mass flow
+  for (const auto& row : runs) {
+    const std::string run = "run " + row.at("run") + ": ";
+    if (row.at("no_shot_shot") != "true" || row.at("restitution") != "fixed" || std::stod(row.at("angle")) != 90)
+      throw std::runtime_error(run + "--shot-size needs no_shot_shot, a fixed CoR and angle 90");
+    const double d = std::stod(row.at("shot_diameter")), shots = std::stod(row.at("shots_emitted"));
+    const double mass = 7800 * std::numbers::pi / 6 * d * d * d;
+    const double per_shot = std::stod(row.at("shot_mass_kg")) / shots;
+    if (!close(per_shot, mass, 1e-12))
+      throw std::runtime_error(run + "mass per shot " + text(per_shot) + " kg, rho pi d^3 / 6 = " +
+                               text(mass));
+    if (std::stod(row.at("shot_target_collisions")) != shots || std::stod(row.at("shot_shot_collisions")) != 0)
+      throw std::runtime_error(run + "expected one shot-target collision per shot and no shot-shot one");
+    const double v = std::stod(row.at("velocity")), e = std::stod(row.at("cor"));
+    const double energy = std::stod(row.at("energy_loss_shot_target_J")) / shots;
+    const double expected = 0.5 * mass * v * v * (1 - e * e);
+    if (!close(energy, expected, 1e-4))
+      throw std::runtime_error(run + "energy lost per shot " + text(energy) + " J, m v^2 (1 - e^2) / 2 = " +
+                               text(expected));
+    rate[d] = std::stod(row.at("mass_flow")) / 60 / per_shot;
+  }
+  if (rate.size() < 2) throw std::runtime_error("--shot-size: fewer than two shot diameters");
+  std::cout << "peen_study_check --shot-size: " << runs.size() << " runs: mass per shot rho pi d^3 / 6, one "
+            << "impact per shot, energy per shot m v^2 (1 - e^2) / 2; shots per second at the mass flow:";
+  for (const auto& [d, r] : rate) std::cout << " d " << d << " m: " << r;
+  std::cout << '\n';
+}
+
+int check(const std::string& dir, const std::string& program, bool shot_size) {
   const Table runs = read_csv(dir + "/runs.csv"), summary = read_csv(dir + "/summary.csv");
+  if (shot_size) check_shot_size(runs);
   std::size_t figures_checked = 0;
   for (const auto& row : runs) {
-    if (!close(std::stod(row.at("influence_radius")), 0.58e-3, 1e-12))
+    // shot_peening's region of influence is one shot diameter; it has no flag for another.
+    if (!close(std::stod(row.at("influence_radius")), std::stod(row.at("shot_diameter")), 1e-12))
       throw std::runtime_error("run " + row.at("run") + ": shot_peening has no influence_radius flag");
     std::string command = "'" + program + "' --json";
     const std::map<std::string, std::string> flags{
         {"velocity", "--velocity"},       {"angle", "--angle"},       {"distance", "--distance"},
-        {"nozzle_diameter", "--nozzle-diameter"}, {"mass_flow", "--mass-flow"},
+        {"nozzle_diameter", "--nozzle-diameter"}, {"shot_diameter", "--shot-diameter"},
+        {"mass_flow", "--mass-flow"},
         {"restitution", "--restitution"}, {"cor", "--cor"},           {"shot_shot_cor", "--shot-shot-cor"},
         {"friction", "--friction"},       {"dt_fraction", "--dt-fraction"}, {"shots", "--shots"},
         {"multi_rate", "--multi-rate"},
@@ -139,12 +184,13 @@ int check(const std::string& dir, const std::string& program) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc != 3) {
-    std::cerr << "usage: peen_study_check DIR SHOT_PEENING\n";
+  const bool shot_size = argc == 4 && std::string(argv[3]) == "--shot-size";
+  if (argc != 3 && !shot_size) {
+    std::cerr << "usage: peen_study_check DIR SHOT_PEENING [--shot-size]\n";
     return 2;
   }
   try {
-    return check(argv[1], argv[2]);
+    return check(argv[1], argv[2], shot_size);
   } catch (const std::exception& e) {
     std::cerr << "peen_study_check: " << e.what() << '\n';
     return 1;

@@ -140,7 +140,7 @@ inline std::string paper_comparison(const StudySpec& spec, const std::vector<Run
                 {"mean impact velocity (m/s)", "mean_impact_velocity_m_s", "78.29", "79.36"},
                 {"mean normal impact velocity (m/s)", "mean_normal_impact_velocity_m_s", "62.38", "63.73"}};
     out << "| | constant CoR " << points[*fixed].config.cor << ", ours | paper | variable CoR (table, radius "
-        << points[*table].influence_radius * 1e3 << " mm), ours | paper | ours: variable - constant | paper |\n"
+        << points[*table].influence() * 1e3 << " mm), ours | paper | ours: variable - constant | paper |\n"
         << "|---|---|---|---|---|---|---|\n";
     for (const auto& r : rows) {
       const double diff = mean(*table, r.figure) - mean(*fixed, r.figure);
@@ -152,7 +152,7 @@ inline std::string paper_comparison(const StudySpec& spec, const std::vector<Run
   } else if (spec.paper == "figure8") {
     std::map<double, std::pair<std::optional<std::size_t>, std::optional<std::size_t>>> by_radius;
     for (std::size_t p = 0; p < points.size(); ++p) {
-      auto& slot = by_radius[points[p].influence_radius];
+      auto& slot = by_radius[points[p].influence()];
       (points[p].config.restitution == "fixed" ? slot.first : slot.second) = p;
     }
     out << "| region of influence (mm) | energy lost shot-target, constant CoR, ours (J) | variable CoR "

@@ -42,7 +42,8 @@ namespace fs = std::filesystem;
 const char* axis_unit(const std::string& key) {
   if (key == "velocity") return " (m/s)";
   if (key == "angle") return " (deg)";
-  if (key == "distance" || key == "nozzle_diameter" || key == "influence_radius") return " (m)";
+  if (key == "distance" || key == "nozzle_diameter" || key == "shot_diameter" || key == "influence_radius")
+    return " (m)";
   if (key == "mass_flow") return " (kg/min)";
   return "";
 }

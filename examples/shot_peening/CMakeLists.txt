@@ -68,6 +68,17 @@ if(PEENDEM_BUILD_TESTS)
   set_tests_properties(examples.shot_peening_target_stl_malformed PROPERTIES
     PASS_REGULAR_EXPRESSION "tetrahedron_missing_vertex.stl: line 20: expected 'vertex'")
 endif()
+# The shot size: reported in the JSON settings; a negative one exits 2 naming shot_diameter.
+if(PEENDEM_BUILD_TESTS)
+  add_test(NAME examples.shot_peening_shot_diameter_json
+           COMMAND shot_peening --shots 20 --shot-diameter 0.4e-3 --json)
+  set_tests_properties(examples.shot_peening_shot_diameter_json PROPERTIES
+    PASS_REGULAR_EXPRESSION "\"shot_diameter\":0\\.0004[,}]")
+  add_test(NAME examples.shot_peening_shot_diameter_negative
+           COMMAND ${CMAKE_COMMAND} -DPROGRAM=$<TARGET_FILE:shot_peening> "-DARGS=--shots;5;--shot-diameter;-1"
+                   -DRC=2 "-DMESSAGE=shot_diameter = -1 is outside the allowed range \\(5e-05, 0.005\\]"
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/error_test.cmake)
+endif()
 # A scene file with a non-ASCII key (toml++ 3.3 would reach undefined behaviour) is rejected by line.
 if(PEENDEM_BUILD_TESTS)
   add_test(NAME examples.shot_peening_non_ascii_key

@@ -1,12 +1,24 @@
 # peen_optimise on a cheap problem, then peen_optimise_check on its history.csv (bounds, better
-# than the start, best point against the closed form $ENV{EXPECT} +- $ENV{TOLERANCE}).
+# than the start, best point against the closed form $ENV{EXPECT} +- $ENV{TOLERANCE}). The
+# parameter is $ENV{PARAMETER} in [$ENV{LOWER}, $ENV{UPPER}], default angle in [30, 90].
 file(REMOVE_RECURSE ${OUT})
 execute_process(COMMAND ${OPTIMISE} ${TOML} --out ${OUT} RESULT_VARIABLE rc OUTPUT_VARIABLE out)
 message("${out}")
 if(NOT rc EQUAL 0)
   message(FATAL_ERROR "peen_optimise failed: ${rc}")
 endif()
-execute_process(COMMAND ${CHECK} ${OUT}/history.csv angle 30 90 $ENV{EXPECT} $ENV{TOLERANCE} RESULT_VARIABLE rc)
+if(DEFINED ENV{ALGORITHM} AND NOT out MATCHES "$ENV{ALGORITHM}")
+  message(FATAL_ERROR "peen_optimise did not use $ENV{ALGORITHM}")
+endif()
+set(parameter angle)
+set(lower 30)
+set(upper 90)
+if(DEFINED ENV{PARAMETER})
+  set(parameter $ENV{PARAMETER})
+  set(lower $ENV{LOWER})
+  set(upper $ENV{UPPER})
+endif()
+execute_process(COMMAND ${CHECK} ${OUT}/history.csv ${parameter} ${lower} ${upper} $ENV{EXPECT} $ENV{TOLERANCE} RESULT_VARIABLE rc)
 if(NOT rc EQUAL 0)
   message(FATAL_ERROR "peen_optimise_check failed")
 endif()

@@ -1,4 +1,5 @@
-# peen_study on the tiny study, then peen_study_check on its output (rows against shot_peening).
+# peen_study on a 4-run study, then peen_study_check on its output (rows against shot_peening;
+# CHECK_FLAG, e.g. --shot-size, adds that check of the checker).
 file(REMOVE_RECURSE ${OUT})
 execute_process(COMMAND ${STUDY} ${TOML} --out ${OUT} RESULT_VARIABLE rc)
 if(NOT rc EQUAL 0)
@@ -9,7 +10,7 @@ list(LENGTH rows n)
 if(NOT n EQUAL 5)
   message(FATAL_ERROR "runs.csv: ${n} lines, expected a header and 4 runs")
 endif()
-execute_process(COMMAND ${CHECK} ${OUT} ${SHOT_PEENING} RESULT_VARIABLE rc)
+execute_process(COMMAND ${CHECK} ${OUT} ${SHOT_PEENING} ${CHECK_FLAG} RESULT_VARIABLE rc)
 if(NOT rc EQUAL 0)
   message(FATAL_ERROR "peen_study_check failed")
 endif()
