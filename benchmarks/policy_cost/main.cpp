@@ -36,6 +36,7 @@
 #include "peendem/observe/speed_windows.hpp"
 #include "peendem/observe/statistics.hpp"
 #include "peendem/peendem.hpp"
+#include "peendem/scene/paper_scene.hpp"
 #include "peendem/scene/simulation.hpp"
 
 using namespace peendem;
@@ -68,26 +69,11 @@ struct Scene {
   double skin = 5e-4;
 };
 
-/// The scene of benchmarks/scene_throughput at 90 degrees.
-Scene paper_scene(std::size_t shots, int resolved_steps, double skin) {
-  Scene s;
-  s.nozzle = paper_nozzle_parameters<double>(100.0, 90.0);
-  s.skin = skin;
-  const CircularNozzle<double> probe(s.nozzle);
-  const double radius = s.nozzle.shot_radius;
-  auto& st = s.settings;
-  st.time_step = 0.2 * rayleigh_time_step(radius, Material<double>::steel());
-  st.target = Box<double>(V3(-15e-3, -15e-3, -30e-3), V3(15e-3, 15e-3, 0));
-  st.shot_target_friction = st.shot_shot_friction = 0.3;
-  st.shot_shot_restitution = 0.5;
-  st.shot_limit = shots;
-  st.resolved_steps_per_contact = resolved_steps;
-  const double margin = 0.5 * s.nozzle.inner_diameter + 2e-3;
-  const V3 exit = probe.exit_point();
-  st.domain_lower = V3(std::min(-15e-3, exit.x() - margin), std::min(-15e-3, exit.y() - margin),
-                       -2 * radius);
-  st.domain_upper = V3(std::max(15e-3, exit.x() + margin), std::max(15e-3, exit.y() + margin),
-                       exit.z() + margin);
+/// The scene of benchmarks/scene_throughput at 90 degrees (scene/paper_scene.hpp).
+Scene policy_scene(std::size_t shots, int resolved_steps, double skin) {
+  const PaperScene<double> paper = paper_scene<double>(100.0, 90.0, shots);
+  Scene s{paper.settings, paper.nozzle, skin};
+  s.settings.resolved_steps_per_contact = resolved_steps;
   return s;
 }
 
@@ -122,7 +108,7 @@ int main(int argc, char** argv) {
   const int repeats = argc > 2 ? std::max(1, std::atoi(argv[2])) : 3;
   const int resolved = argc > 3 ? std::atoi(argv[3]) : 64;
   const double skin = argc > 4 ? std::atof(argv[4]) : 5e-4;
-  const Scene scene = paper_scene(shots, resolved, skin);
+  const Scene scene = policy_scene(shots, resolved, skin);
   const double v_i = scene.nozzle.speed;
 
   using Table = ImpactCountTable<double>;
@@ -166,7 +152,7 @@ int main(int argc, char** argv) {
 
   // Warm-up: the first resolved contact of a process builds the restitution map (~10 ms).
   {
-    Scene warm = paper_scene(50, resolved, skin);
+    Scene warm = policy_scene(50, resolved, skin);
     Simulation sim(warm.settings, HertzMindlinExact{}, Table{}, Cells(skin), Nozzle(warm.nozzle));
     sim.run({});
   }

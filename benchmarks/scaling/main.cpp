@@ -45,6 +45,7 @@
 
 #include "peendem/observe/statistics.hpp"
 #include "peendem/peendem.hpp"
+#include "peendem/scene/paper_scene.hpp"
 #include "peendem/scene/simulation.hpp"
 
 using namespace peendem;
@@ -111,17 +112,11 @@ SceneSettings<double> base_settings(const Mode& mode) {
 // ---- (a) mass flow ---------------------------------------------------------------------------
 
 Measure run_flow(double factor, const Mode& mode, double simulated_s, double skin) {
-  auto nozzle = paper_nozzle_parameters<double>(100.0, 90.0);
+  PaperScene<double> scene = paper_scene<double>(100.0, 90.0, SceneSettings<double>{}.shot_limit);
+  CircularNozzleParameters<double>& nozzle = scene.nozzle;
   nozzle.mass_flow_rate *= factor;
-  const CircularNozzle<double> probe(nozzle);
-  auto s = base_settings(mode);
-  s.target = Box<double>(V3(-15e-3, -15e-3, -30e-3), V3(15e-3, 15e-3, 0));
-  const double margin = 0.5 * nozzle.inner_diameter + 2e-3;  // as scene_throughput
-  const V3 exit = probe.exit_point();
-  s.domain_lower = V3(std::min(-15e-3, exit.x() - margin), std::min(-15e-3, exit.y() - margin),
-                      -2 * shot_radius);
-  s.domain_upper = V3(std::max(15e-3, exit.x() + margin), std::max(15e-3, exit.y() + margin),
-                      exit.z() + margin);
+  SceneSettings<double>& s = scene.settings;
+  apply_mode(s, mode);
   Simulation sim(s, HertzMindlinExact{}, FixedRestitution<double>(0.4),
                  HashedCellList<double>(skin), CircularNozzle<double>(nozzle), CollisionCounter{});
   StopConditions<double> stop;

@@ -29,6 +29,7 @@
 #include "peendem/observe/stability_guard.hpp"
 #include "peendem/observe/statistics.hpp"
 #include "peendem/peendem.hpp"
+#include "peendem/scene/paper_scene.hpp"
 #include "peendem/scene/simulation.hpp"
 
 using namespace peendem;
@@ -73,32 +74,12 @@ struct Report {
   double mean_speed = 0;
 };
 
-SceneSettings<double> paper_settings(const CircularNozzleParameters<double>& nozzle,
-                                     std::size_t shots) {
-  const auto steel = Material<double>::steel();
-  const CircularNozzle<double> probe(nozzle);
-  const double radius = nozzle.shot_radius;
-  SceneSettings<double> s;
-  s.time_step = 0.2 * rayleigh_time_step(radius, steel);
-  s.target = Box<double>(V3(-15e-3, -15e-3, -30e-3), V3(15e-3, 15e-3, 0));
-  s.shot_target_friction = s.shot_shot_friction = 0.3;
-  s.shot_shot_restitution = 0.5;
-  s.shot_limit = shots;
-  const double margin = 0.5 * nozzle.inner_diameter + 2e-3;
-  const V3 exit = probe.exit_point();
-  s.domain_lower = V3(std::min(-15e-3, exit.x() - margin), std::min(-15e-3, exit.y() - margin),
-                      -2 * radius);
-  s.domain_upper = V3(std::max(15e-3, exit.x() + margin), std::max(15e-3, exit.y() + margin),
-                      exit.z() + margin);
-  return s;
-}
-
 template <class Guard>
 Report run(std::size_t shots, Guard guard, const std::filesystem::path& csv, bool measure) {
-  const auto nozzle = paper_nozzle_parameters<double>(100.0, 90.0);
+  const PaperScene<double> scene = paper_scene<double>(100.0, 90.0, shots);
   Report r;
-  Simulation sim(paper_settings(nozzle, shots), HertzMindlinExact{}, FixedRestitution<double>(0.4),
-                 HashedCellList<double>(0.5e-3), CircularNozzle<double>(nozzle),
+  Simulation sim(scene.settings, HertzMindlinExact{}, FixedRestitution<double>(0.4),
+                 HashedCellList<double>(0.5e-3), CircularNozzle<double>(scene.nozzle),
                  CollisionCounter{}, ImpactSpeedStatistics<double>(100.0),
                  ImpactCsvStream<double>(csv, 256), guard);
   const std::size_t tenth = std::max<std::size_t>(1, shots / 10);

@@ -36,7 +36,7 @@ struct SceneResults {
   double retained_fraction = 0, simulated_seconds = 0, wall_seconds = 0;
   std::uint64_t particle_steps = 0, steps = 0;
   std::optional<std::size_t> steady_state;
-  std::string csv, coverage_csv, coverage_map_csv;
+  std::string coverage_csv, coverage_map_csv;  // (impacts.csv is streamed: OutImpactStream)
   std::string coverage_plot_matrix;  ///< the map max-pooled to <= 300 pixels a side (gnuplot)
   double plot_u_min = 0, plot_v_min = 0, plot_pixel = 0;
   double final_coverage = 0;
@@ -145,11 +145,10 @@ SceneResults run_scene(const Config& c, const Scene& scene, Restitution restitut
   r.final_coverage = coverage.map().covered_fraction();
   r.coverage_rows = coverage.rows();
   if (!c.out.empty()) {
-    std::ostringstream csv, cov, map;
-    sim.template observer<ImpactLog<double>>().write_csv(csv);
+    std::ostringstream cov, map;
     coverage.write_csv(cov);
     coverage.map().write_map_csv(map);
-    r.csv = csv.str(), r.coverage_csv = cov.str(), r.coverage_map_csv = map.str();
+    r.coverage_csv = cov.str(), r.coverage_map_csv = map.str();
   }
   if (plots) {
     std::size_t k = 1;

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "support/invalid_argument.hpp"
+#include "support/scene_shots.hpp"
 #include "peendem/contact/contact_law.hpp"
 #include "peendem/core/time_step.hpp"
 #include "peendem/emit/circular_nozzle.hpp"
@@ -22,12 +23,14 @@
 #include "peendem/observe/impact_log.hpp"
 #include "peendem/observe/stability_guard.hpp"
 #include "peendem/restitution/fixed.hpp"
+#include "peendem/scene/paper_scene.hpp"
 #include "peendem/scene/simulation.hpp"
 #include "peendem/spatial/cell_list.hpp"
 #include "peendem/spatial/no_pairs.hpp"
 
 using namespace peendem;
 using V3 = Eigen::Vector3d;
+using peendem_test::shot_at;
 
 namespace {
 
@@ -37,18 +40,9 @@ constexpr std::size_t paper_shots = 40;
 constexpr std::size_t paper_shots = 400;
 #endif
 
-constexpr double radius = 0.29e-3;
-const double mass = sphere_mass(radius, 7800.0);
+constexpr double radius = peendem_test::shot_radius;
+const double mass = peendem_test::shot_mass;
 const double rayleigh = rayleigh_time_step(radius, Material<double>::steel());
-
-ScheduledShot<double> shot_at(const V3& position, const V3& velocity) {
-  ScheduledShot<double> s;
-  s.particle.position = position;
-  s.particle.velocity = velocity;
-  s.particle.radius = radius;
-  s.particle.mass = mass;
-  return s;
-}
 
 SceneSettings<double> small_settings(double dt, std::size_t shots = 1) {
   SceneSettings<double> s;
@@ -96,26 +90,6 @@ auto free_flight(Guards... guards) {
                          shot_at(V3(2e-3, 0, 5e-3), V3(0, 0, -10))});
   return Simulation(small_settings(0.2 * rayleigh, 2), HertzExact{},
                     FixedRestitution<double>(0.4), NoPairs{}, std::move(list), guards...);
-}
-
-/// The paper's scene (scene.md; as benchmarks/scene_throughput): 100 m/s from 20 mm onto the
-/// 30 mm cube, CoR 0.4, shot-shot 0.5, friction 0.3, step 20 % of Rayleigh.
-SceneSettings<double> paper_settings(const CircularNozzleParameters<double>& nozzle,
-                                     std::size_t shots) {
-  const CircularNozzle<double> probe(nozzle);
-  SceneSettings<double> s;
-  s.time_step = 0.2 * rayleigh;
-  s.target = Box<double>(V3(-15e-3, -15e-3, -30e-3), V3(15e-3, 15e-3, 0));
-  s.shot_target_friction = s.shot_shot_friction = 0.3;
-  s.shot_shot_restitution = 0.5;
-  s.shot_limit = shots;
-  const double margin = 0.5 * nozzle.inner_diameter + 2e-3;
-  const V3 exit = probe.exit_point();
-  s.domain_lower = V3(std::min(-15e-3, exit.x() - margin), std::min(-15e-3, exit.y() - margin),
-                      -2 * radius);
-  s.domain_upper = V3(std::max(15e-3, exit.x() + margin), std::max(15e-3, exit.y() + margin),
-                      exit.z() + margin);
-  return s;
 }
 
 }  // namespace
@@ -364,8 +338,9 @@ TEST_CASE("energy_growth: contacts that make energy (a law with the damping's si
 TEST_CASE("the paper's scene runs clean under every guard, with the same log as without") {
   for (const double angle : {90.0, 45.0}) {
     CAPTURE(angle);
-    auto nozzle = paper_nozzle_parameters<double>(100.0, angle);
-    const auto settings = paper_settings(nozzle, paper_shots);
+    const PaperScene<double> scene = paper_scene<double>(100.0, angle, paper_shots);
+    const auto& nozzle = scene.nozzle;
+    const auto& settings = scene.settings;
     const auto run = [&](auto guard) {
       Simulation sim(settings, HertzMindlinExact{}, FixedRestitution<double>(0.4),
                      HashedCellList<double>(0.5e-3), CircularNozzle<double>(nozzle),

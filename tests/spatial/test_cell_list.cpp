@@ -29,6 +29,10 @@ struct HashedCellListTestAccess {
   static void forbid_dense_grid(HashedCellList<T>& list) {
     list.allow_dense_ = false;
   }
+  template <class T>
+  static void forbid_all_pairs(HashedCellList<T>& list) {
+    list.allow_all_pairs_ = false;
+  }
 };
 }  // namespace peendem::detail
 
@@ -318,6 +322,39 @@ TEST_CASE("adding, removing or replacing particles and invalidate() trigger a re
   CHECK(list.update(store));
   CHECK(list.pairs().empty());
   CHECK(list.row_offsets().size() == 1);
+}
+
+TEST_CASE_TEMPLATE("a few particles (every pair tested, no cells): the cell search's list", T,
+                   double, float) {
+  constexpr std::size_t limit = HashedCellList<T>::brute_force_limit;
+  std::size_t listed = 0, unlisted = 0;  // over all sizes: pairs on both sides of the cutoff
+  for (std::size_t n = 0; n <= limit + 2; ++n) {
+    CAPTURE(n);
+    std::mt19937_64 rng(100 + n);
+    ParticleStore<T> store;
+    add_cloud(store, rng, n, -1e-3, 2e-3, 0.3e-3, 0.6e-3);  // crowded: many pairs listed
+    HashedCellList<T> list{T(2e-4)}, cells{T(2e-4)};
+    peendem::detail::HashedCellListTestAccess::forbid_all_pairs(cells);
+    CHECK(list.update(store));
+    CHECK(cells.update(store));
+    check_against_brute_force(list, store);
+    CHECK((list.last_build().occupied_cells == 0) == (n <= limit));  // which path ran
+    REQUIRE(list.pairs().size() == cells.pairs().size());
+    CHECK(std::equal(list.pairs().first_data(), list.pairs().first_data() + list.pairs().size(),
+                     cells.pairs().first_data()));
+    CHECK(std::equal(list.pairs().second_data(), list.pairs().second_data() + list.pairs().size(),
+                     cells.pairs().second_data()));
+    listed += list.pairs().size();
+    unlisted += n * (n - (n > 0)) / 2 - list.pairs().size();
+    // The Verlet criterion still applies: no rebuild without motion, one after skin/2.
+    CHECK_FALSE(list.update(store));
+    if (n > 0) {
+      store.position.x()[0] += T(1.5e-4);
+      CHECK(list.update(store));
+    }
+  }
+  CHECK(listed > 20);
+  CHECK(unlisted > 20);
 }
 
 TEST_CASE("a non-finite position is reported as a simulation error") {

@@ -45,12 +45,12 @@
 #include <string>
 #include <tuple>
 #include <type_traits>
-#include <unordered_map>
 #include <utility>
 #include <variant>
 #include <vector>
 
 #include "peendem/contact/contact_law.hpp"
+#include "peendem/core/detail/flat_map.hpp"
 #include "peendem/core/effective.hpp"
 #include "peendem/core/error.hpp"
 #include "peendem/core/material.hpp"
@@ -210,11 +210,11 @@ public:
   /// contact per shot, continuing over its edges), the mesh's feature id for a mesh target.
   using TargetKey = detail::PairIdKey;
   using target_contact_storage =
-      std::unordered_map<TargetKey, TargetEpisode, detail::PairIdKeyHash>;
+      detail::FlatMap<TargetKey, TargetEpisode, detail::PairIdKeyHash>;
   /// Empty when the pair source finds no pairs.
   using pair_contact_storage =
       std::conditional_t<has_shot_shot,
-                         std::unordered_map<detail::PairIdKey, PairEpisode, detail::PairIdKeyHash>,
+                         detail::FlatMap<detail::PairIdKey, PairEpisode, detail::PairIdKeyHash>,
                          detail::Empty<0>>;
   /// Empty when the restitution model does not read the spot count.
   using spot_storage = std::conditional_t<counts_spots, SpotCounter<T>, detail::Empty<1>>;
@@ -529,6 +529,10 @@ private:
     if constexpr (has_shot_shot) {
       const T dt = settings_.time_step;
       const auto view = pairs_.pairs();
+      // The episodes are kept in the order this pass meets them (below), so it reads them one
+      // after another: a dense bed's 1e5 shots hold ~1.5e5 episodes, far beyond the caches.
+      std::size_t hint = 0, misses = 0;
+      pair_order_.clear();
       for (std::size_t k = 0; k < view.size(); ++k) {
         const std::uint32_t i = view.first(k), j = view.second(k);
         const Vector3 d = store_.position[i] - store_.position[j];
@@ -545,8 +549,12 @@ private:
                               (arm_i * wi).cross(nij) - (arm_j * wj).cross(nij);
         const id_type id_i = store_.id(i), id_j = store_.id(j);
         const detail::PairIdKey key{std::min(id_i, id_j), std::max(id_i, id_j)};
-        auto [it, started] = shot_.try_emplace(key);
+        const std::size_t expected = hint;
+        auto [it, started] = shot_.try_emplace_near(key, hint);
         PairEpisode& e = it->second;
+        const std::size_t index = std::size_t(it - shot_.begin());
+        misses += index != expected;
+        pair_order_.push_back(std::uint32_t(index));
         if (started) start_pair_episode(e, i, j, -v_rel.dot(nij));
         const auto f = law_.evaluate(e.coefficients, kinematics(overlap, nij, v_rel), e.history, dt);
         const Vector3 force(f.total.x, f.total.y, f.total.z);
@@ -567,6 +575,9 @@ private:
         e.torque_i = -arm_i * nxft;
         e.torque_j = -arm_j * nxft;
       }
+      // Out of order (new episodes are appended, ended ones replaced by the last): restore
+      // this pass's order; the untouched episodes, about to end, go to the back.
+      if (4 * misses > pair_order_.size()) shot_.reorder(pair_order_);
     }
   }
 
@@ -1309,7 +1320,7 @@ private:
   std::size_t deferred_emissions_ = 0;
   std::uint64_t fine_particle_steps_ = 0;
   target_contact_storage target_;
-  std::unordered_map<id_type, ResolvedContactState> resolved_;
+  detail::FlatMap<id_type, ResolvedContactState, detail::IdHash> resolved_;
   std::vector<id_type> released_, aborted_;
   std::vector<std::uint32_t> candidates_;
   std::vector<unsigned char> crowded_;
@@ -1317,6 +1328,7 @@ private:
   std::size_t resolved_impacts_ = 0, aborted_resolved_ = 0;
   [[no_unique_address]] pair_contact_storage shot_{};
   std::vector<TargetKey> ended_target_;
+  std::vector<std::uint32_t> pair_order_;
   std::vector<WallContact<T>> mesh_contacts_;
   [[no_unique_address]] std::conditional_t<has_shot_shot, std::vector<detail::PairIdKey>,
                                            detail::Empty<2>> ended_pairs_{};

@@ -154,6 +154,10 @@ public:
     double h = needed * (1 + 64 * double(std::numeric_limits<T>::epsilon())) +
                16 * DBL_EPSILON * max_abs_coordinate;
     if (!(h > 0)) h = 1;  // no particles and no skin: any size will do
+    if (allow_all_pairs_ && n <= brute_force_limit) {
+      build_by_all_pairs(store, h);
+      return;
+    }
     const double inverse_h = 1 / h;
     // Monotone in v, so the extreme positions give the extreme cells.
     auto cell_of = [inverse_h](double v) {
@@ -399,11 +403,38 @@ public:
     return match_pairs(previous_keys, pair_keys());
   }
 
+  /// Up to this many particles a build tests every pair instead of sorting them into cells
+  /// (the same list, in the same order; a multi-rate scene's few active shots rebuild often).
+  static constexpr std::size_t brute_force_limit = 12;
+
   [[nodiscard]] T skin() const noexcept { return skin_; }
   [[nodiscard]] std::size_t rebuild_count() const noexcept { return rebuild_count_; }
   [[nodiscard]] const BuildStats& last_build() const noexcept { return stats_; }
 
 private:
+  void build_by_all_pairs(const ParticleStore<T>& store, double cell_size) {
+    const std::size_t n = store.size();
+    const T *x = store.position.x(), *y = store.position.y(), *z = store.position.z();
+    const T* radius = store.radius();
+    first_.clear();
+    second_.clear();
+    row_start_.assign(n + 1, 0);
+    for (std::size_t i = 0; i < n; ++i)
+      for (std::size_t j = i + 1; j < n; ++j) {
+        const T dx = x[i] - x[j], dy = y[i] - y[j], dz = z[i] - z[j];
+        const T cutoff = radius[i] + skin_ + radius[j];  // as the cell search's test
+        if (!(dx * dx + dy * dy + dz * dz < cutoff * cutoff)) continue;
+        first_.push_back(std::uint32_t(i));
+        second_.push_back(std::uint32_t(j));
+        ++row_start_[i + 1];
+      }
+    std::partial_sum(row_start_.begin(), row_start_.end(), row_start_.begin());
+    built_ = true;
+    invalidated_ = false;
+    ++rebuild_count_;
+    stats_ = {n, first_.size(), 0, 0, 0, 0, false, cell_size};
+  }
+
   // Dense renumbering of the occupied cells along one axis: consecutive cells stay consecutive,
   // any gap becomes one empty cell. O(n log n); only spread clouds need it.
   template <class CellOf>
@@ -441,6 +472,7 @@ private:
 
   int key_bit_budget_ = 64;  // lowered only by tests, to reach the cell-merging path
   bool allow_dense_ = true;  // cleared only by tests, to reach the sparse path
+  bool allow_all_pairs_ = true;  // cleared only by tests, to reach the cell search for few
   friend struct detail::HashedCellListTestAccess;
 
   // Scratch kept between builds to avoid reallocation.
