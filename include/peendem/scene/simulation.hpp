@@ -930,7 +930,15 @@ private:
     cell_members_.resize(n);
     cell_fill_.assign(cell_start_.begin(), cell_start_.end() - 1);
     for (std::size_t u = 0; u < n; ++u) cell_members_[cell_fill_[cell_of_[u]]++] = std::uint32_t(u);
+    // The shots in cell order, as plain arrays: the scan below reads them one after another.
+    sorted_.resize(n);
+    for (std::size_t x = 0; x < n; ++x) {
+      const SweepEntry& e = sweep_[cell_members_[x]];
+      sorted_[x] = {e.x[axis_a], e.x[axis_b], e.x[axis_c], e.radius + e.cap_reach};
+    }
     close_pairs_.clear();
+    // The exact test of a pair that passed the prefilter (as rounded, with slack, so no pair
+    // the exact test keeps is lost).
     const auto test = [&](std::uint32_t u, std::uint32_t w) {
       const SweepEntry& p = sweep_[u];
       const SweepEntry& q = sweep_[w];
@@ -944,23 +952,35 @@ private:
       const T margin = own_reach_[u] - speed_[u] * h + own_reach_[w] - speed_[w] * h;
       close_pairs_.push_back({gap, closest_approach(dx, dv, h) - p.radius - q.radius - margin, u, w});
     };
+    const auto scan = [&](std::uint32_t x, std::uint32_t begin, std::uint32_t end) {
+      const SortedEntry& p = sorted_[x];
+      for (std::uint32_t y = begin; y < end; ++y) {
+        const SortedEntry& q = sorted_[y];
+        const T reach = (p.reach + q.reach) * T(1.0001);
+        const T dc = p.c - q.c, da = p.a - q.a, db = p.b - q.b;
+        if (dc * dc + da * da + db * db > reach * reach) continue;
+        test(cell_members_[x], cell_members_[y]);
+      }
+    };
     for (std::size_t ib = 0; ib < nb; ++ib)
       for (std::size_t ia = 0; ia < na; ++ia) {
         const std::size_t k = ia + na * ib;
-        for (std::uint32_t x = cell_start_[k]; x < cell_start_[k + 1]; ++x) {
-          const std::uint32_t u = cell_members_[x];
-          for (std::uint32_t y = x + 1; y < cell_start_[k + 1]; ++y) test(u, cell_members_[y]);
-          const auto neighbour = [&](std::ptrdiff_t da, std::ptrdiff_t db) {
-            const std::ptrdiff_t ja = std::ptrdiff_t(ia) + da, jb = std::ptrdiff_t(ib) + db;
-            if (ja < 0 || ja >= std::ptrdiff_t(na) || jb >= std::ptrdiff_t(nb)) return;
-            const std::size_t j = std::size_t(ja) + na * std::size_t(jb);
-            for (std::uint32_t y = cell_start_[j]; y < cell_start_[j + 1]; ++y)
-              test(u, cell_members_[y]);
-          };
-          neighbour(1, 0);
-          neighbour(-1, 1);
-          neighbour(0, 1);
-          neighbour(1, 1);
+        const std::uint32_t own_end = cell_start_[k + 1];
+        if (cell_start_[k] == own_end) continue;
+        // Forward neighbours: (ia+1, ib), then (ia-1 .. ia+1, ib+1), which are consecutive.
+        const std::uint32_t right_begin = ia + 1 < na ? cell_start_[k + 1] : own_end;
+        const std::uint32_t right_end = ia + 1 < na ? cell_start_[k + 2] : own_end;
+        std::uint32_t up_begin = 0, up_end = 0;
+        if (ib + 1 < nb) {
+          const std::size_t first = (ia > 0 ? ia - 1 : 0) + na * (ib + 1);
+          const std::size_t last = std::min(ia + 1, na - 1) + na * (ib + 1);
+          up_begin = cell_start_[first];
+          up_end = cell_start_[last + 1];
+        }
+        for (std::uint32_t x = cell_start_[k]; x < own_end; ++x) {
+          scan(x, x + 1, own_end);
+          scan(x, right_begin, right_end);
+          scan(x, up_begin, up_end);
         }
       }
     for (bool changed = true; changed;) {
@@ -1030,6 +1050,10 @@ private:
     Vector3 x;
     T radius, cap_reach;
     std::uint32_t u;
+  };
+  struct SortedEntry {
+    T a, b, c;  ///< position along the grid's axes and the one it collapses
+    T reach;    ///< radius + cap reach
   };
   struct ClosePair {
     T gap;       ///< now
@@ -1313,6 +1337,7 @@ private:
   std::vector<std::uint32_t> cell_start_, cell_fill_, cell_of_, cell_members_;
   std::vector<ClosePair> close_pairs_;
   std::vector<SweepEntry> sweep_;
+  std::vector<SortedEntry> sorted_;
   std::vector<ParticleInit<T>> moving_;
   std::vector<id_type> moving_ids_;
   id_type next_shot_id_ = 0;
