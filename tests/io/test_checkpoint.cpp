@@ -82,8 +82,17 @@ TEST_CASE("a resumed scene continues exactly as the uninterrupted one") {
     CHECK(resumed.shots_in_flight() == first.shots_in_flight());
     resumed.run({});
     CHECK(fingerprint(resumed) == expected);
+    // Open contacts are restored in their order (core/detail/flat_map.hpp), so even the sums
+    // over them, the energy ledger's, are the uninterrupted run's to the last bit.
     CHECK(resumed.observer<EnergyDissipation<double>>().shot_target ==
-          doctest::Approx(whole.observer<EnergyDissipation<double>>().shot_target).epsilon(1e-12));
+          whole.observer<EnergyDissipation<double>>().shot_target);
+    const auto& a = resumed.energy();
+    const auto& b = whole.energy();
+    CHECK(a.shot_target_work == b.shot_target_work);
+    CHECK(a.shot_shot_work == b.shot_shot_work);
+    CHECK(a.gravity_work == b.gravity_work);
+    CHECK(a.emitted == b.emitted);
+    CHECK(a.removed == b.removed);
   }
 }
 

@@ -6,9 +6,8 @@
 // the emitter (its random engine included), the spot counter, the counters and the energy
 // ledger, and every observer. Resuming means building the same Simulation (same settings and
 // policies) and loading the file into it; the resumed run then continues exactly as the
-// uninterrupted one would: the same impacts, byte for byte (tests/io/test_checkpoint.cpp).
-// (The energy ledger's sums run over hash maps, so after a resume they may differ from the
-// uninterrupted run's in the last bits; no physics depends on them.)
+// uninterrupted one would: the same impacts, byte for byte, and the same energy ledger to the
+// last bit (open contacts are written and read back in their order; tests/io/test_checkpoint.cpp).
 //
 // The format is binary, for the same build: a header (magic, format version, the scalar's
 // size and a signature of the Simulation type), then each part in a fixed order. Files are
