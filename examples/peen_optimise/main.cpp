@@ -49,6 +49,7 @@
 #include <string>
 #include <vector>
 
+#include "exit_code.hpp"
 #include "gnuplot.hpp"
 #include "mpi_batch.hpp"
 #include "study_runs.hpp"
@@ -430,10 +431,6 @@ int run(int argc, char** argv, const MpiSession& mpi) {
 
 int main(int argc, char** argv) {
   MpiSession mpi(argc, argv);
-  try {
-    return run(argc, argv, mpi);
-  } catch (const std::exception& e) {  // config_error, peendem::invalid_argument, nlopt, I/O
-    if (mpi.root()) std::cerr << "peen_optimise: error: " << e.what() << '\n';
-  }
-  return 2;
+  // config_error, peendem::invalid_argument, nlopt, I/O: one line, exit code 2.
+  return exit_code_of("peen_optimise", [&] { return run(argc, argv, mpi); }, mpi.root());
 }

@@ -30,6 +30,7 @@
 #include <vector>
 
 #include "compare_paper.hpp"
+#include "exit_code.hpp"
 #include "gnuplot.hpp"
 #include "mpi_batch.hpp"
 #include "study_runs.hpp"
@@ -279,11 +280,6 @@ int run(int argc, char** argv, const MpiSession& mpi) {
 
 int main(int argc, char** argv) {
   MpiSession mpi(argc, argv);
-  try {
-    return run(argc, argv, mpi);
-  } catch (const std::exception& e) {  // config_error, peendem::invalid_argument, I/O
-    // Every rank gets here together (bad input is bad on all; a failed run is rethrown on all).
-    if (mpi.root()) std::cerr << "peen_study: error: " << e.what() << '\n';
-  }
-  return 2;
+  // Every rank fails together (bad input is bad on all; a failed run is rethrown on all).
+  return exit_code_of("peen_study", [&] { return run(argc, argv, mpi); }, mpi.root());
 }

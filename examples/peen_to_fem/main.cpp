@@ -26,6 +26,7 @@
 #include <string>
 #include <vector>
 
+#include "exit_code.hpp"
 #include "gnuplot.hpp"
 #include "peendem/io/abaqus.hpp"
 #include "peendem/io/abaqus_mesh.hpp"
@@ -272,10 +273,5 @@ int run(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  try {
-    return run(argc, argv);
-  } catch (const std::exception& e) {  // invalid_argument, config_error, simulation_error, I/O
-    std::cerr << "peen_to_fem: error: " << e.what() << '\n';
-  }
-  return 2;
+  return exit_code_of("peen_to_fem", [&] { return run(argc, argv); });
 }

@@ -24,6 +24,7 @@
 #include <string>
 #include <vector>
 
+#include "exit_code.hpp"
 #include "gnuplot.hpp"
 #include "scene_options.hpp"
 #include "scene_run.hpp"
@@ -184,10 +185,5 @@ int run(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  try {
-    return run(argc, argv);
-  } catch (const std::exception& e) {  // peendem::invalid_argument, config_error, I/O
-    std::cerr << "shot_peening: error: " << e.what() << '\n';
-  }
-  return 2;
+  return exit_code_of("shot_peening", [&] { return run(argc, argv); });
 }

@@ -1,8 +1,9 @@
 // Multi-rate stepping (integrate/multi_rate.hpp, SceneSettings::multi_rate): free shots fly
 // macro steps ballistically, the rest take the fine step. Checked against fixed stepping of the
 // same scene: impacts of a free stream at the same times and velocities, a collision across
-// many macro steps with the same outcome, the kinetic-energy ledger, determinism, shots that
-// must wait at the nozzle, the speed cap's diagnostic, and the settings' ranges.
+// many macro steps with the same outcome, determinism, shots that must wait at the nozzle, the
+// speed cap's diagnostic, and the settings' ranges (the kinetic-energy ledger under multi-rate
+// stepping: tests/scene/test_simulation.cpp).
 #include <doctest/doctest.h>
 
 #include <cmath>
@@ -108,38 +109,8 @@ TEST_CASE("a collision many macro steps ahead has the outcome of fixed stepping"
   for (std::uint64_t id : {0, 1}) CHECK((multi.at(id) - fixed.at(id)).norm() <= 1e-9 * 100);
 }
 
-TEST_CASE("multi-rate: kinetic energy in = out + dissipated, with all contact kinds") {
-  auto p = paper_nozzle_parameters<double>(100.0, 75.0);
-  p.seed = 11;
-  p.inner_diameter = 2.5e-3;  // a narrow jet: shot-shot contacts and repeated impacts
-  p.gravity = V3(0, 0, -9.81);
-  auto settings = nozzle_settings(scale_shots, 16);
-  settings.gravity = p.gravity;
-  settings.shot_target_friction = settings.shot_shot_friction = 0.3;
-  Simulation sim(settings, HertzMindlinExact{}, ImpactCountTable<double>{},
-                 HashedCellList<double>(0.1 * shot_radius), CircularNozzle<double>(p),
-                 EnergyDissipation<double>{}, CollisionCounter{});
-  double worst = 0;
-  std::size_t checks = 0;
-  sim.run({}, [&](const auto& s) {
-    const auto& ledger = s.energy();
-    if (ledger.emitted == 0) return;
-    worst = std::max(worst, std::abs(s.kinetic_energy() - ledger.expected_kinetic_energy()) /
-                                ledger.emitted);
-    ++checks;
-  });
-  const auto& ledger = sim.energy();
-  CHECK(checks > 10);
-  CHECK(worst <= 1e-9);
-  CHECK(sim.shots_in_flight() == 0);
-  CHECK(sim.shots_emitted() == scale_shots);
-  CHECK(sim.observer<CollisionCounter>().shot_shot > 0);
-  CHECK(sim.observer<EnergyDissipation<double>>().shot_target ==
-        doctest::Approx(-ledger.shot_target_work).epsilon(1e-12));
-  CHECK(ledger.gravity_work != 0);
-  // Most shot-steps are free flight: far fewer fine steps than shots x steps.
-  CHECK(sim.fine_particle_steps() * 4 < sim.particle_steps());
-}
+// The energy ledger under multi-rate stepping: tests/scene/test_simulation.cpp, with fixed
+// stepping in the same test case.
 
 TEST_CASE("multi-rate: the same seed gives a byte-identical impact log") {
   const auto run = [](std::uint64_t seed) {

@@ -219,59 +219,71 @@ TEST_CASE("a stream without shot-shot contacts hits the face at exactly the emit
 }
 
 TEST_CASE("kinetic energy in = out + dissipated, over a scene with all contact kinds") {
-  auto p = paper_nozzle_parameters<double>(100.0, 75.0);
-  p.seed = 11;
-  p.inner_diameter = 2.5e-3;  // a narrow jet: repeated impacts at a spot even with few shots
-  p.gravity = V3(0, 0, -9.81);
-  auto settings = nozzle_settings(scale_shots);
-  settings.gravity = p.gravity;
-  settings.shot_target_friction = 0.3;
-  settings.shot_shot_friction = 0.3;
-  Simulation sim(settings, HertzMindlinExact{}, ImpactCountTable<double>{},
-                 HashedCellList<double>(0.1 * shot_radius), CircularNozzle<double>(p),
-                 EnergyDissipation<double>{}, CollisionCounter{}, ImpactLog<double>{});
-  double worst = 0;
-  std::size_t checks = 0;
-  sim.run({}, [&](const auto& s) {
-    if (s.steps() % 97 != 0) return;
-    const auto& ledger = s.energy();
-    worst = std::max(worst, std::abs(s.kinetic_energy() - ledger.expected_kinetic_energy()) /
-                                ledger.emitted);
-    ++checks;
-  });
-  const auto& ledger = sim.energy();
-  const auto& lost = sim.observer<EnergyDissipation<double>>();
-  const auto& counts = sim.observer<CollisionCounter>();
-  CHECK(checks > 10);
-  CHECK(worst <= 1e-9);
-  CHECK(sim.particles().empty());
-  CHECK(std::abs(ledger.emitted - ledger.removed + ledger.gravity_work + ledger.shot_target_work +
-                 ledger.shot_shot_work) <= 1e-9 * ledger.emitted);
-  // All episodes closed: what the observers summed is what the ledger booked.
-  CHECK(lost.shot_target == doctest::Approx(-ledger.shot_target_work).epsilon(1e-12));
-  CHECK(lost.shot_shot == doctest::Approx(-ledger.shot_shot_work).epsilon(1e-12));
-  CHECK(counts.shot_target >= scale_shots);
-  CHECK(lost.shot_target > 0);
-  // Emitted energy is N 1/2 m v^2 (no speed spread; gravity adds < 1e-6 over the emission).
-  CHECK(ledger.emitted == doctest::Approx(scale_shots * 0.5 * shot_mass * 1e4).epsilon(1e-6));
-  // Spot counts: later impacts near earlier ones raise the table's CoR.
-  const auto& log = sim.observer<ImpactLog<double>>().records();
-  std::size_t repeated = 0;
-  for (const auto& r : log) {
-    CHECK(r.normal_restitution ==
-          ImpactCountTable<double>{}.normal({r.impact_speed, r.impact_angle, r.spot_count}));
-    // Brute force: earlier impacts within one shot diameter (same-step starts may go either way).
-    std::size_t earlier = 0, same_step = 0;
-    for (const auto& q : log) {
-      if (&q == &r || (q.point - r.point).norm() > 0.58e-3) continue;
-      earlier += q.time < r.time;
-      same_step += q.time == r.time;
+  // Fixed stepping, and multi-rate stepping (integrate/multi_rate.hpp: free shots fly macro
+  // steps ballistically), which must book the same ledger.
+  for (const int substeps : {0, 16}) {
+    CAPTURE(substeps);
+    auto p = paper_nozzle_parameters<double>(100.0, 75.0);
+    p.seed = 11;
+    p.inner_diameter = 2.5e-3;  // a narrow jet: repeated impacts at a spot even with few shots
+    p.gravity = V3(0, 0, -9.81);
+    auto settings = nozzle_settings(scale_shots);
+    settings.multi_rate.substeps = substeps;
+    settings.gravity = p.gravity;
+    settings.shot_target_friction = 0.3;
+    settings.shot_shot_friction = 0.3;
+    Simulation sim(settings, HertzMindlinExact{}, ImpactCountTable<double>{},
+                   HashedCellList<double>(0.1 * shot_radius), CircularNozzle<double>(p),
+                   EnergyDissipation<double>{}, CollisionCounter{}, ImpactLog<double>{});
+    double worst = 0;
+    std::size_t checks = 0;
+    sim.run({}, [&](const auto& s) {
+      if (substeps == 0 && s.steps() % 97 != 0) return;
+      const auto& ledger = s.energy();
+      if (ledger.emitted == 0) return;
+      worst = std::max(worst, std::abs(s.kinetic_energy() - ledger.expected_kinetic_energy()) /
+                                  ledger.emitted);
+      ++checks;
+    });
+    const auto& ledger = sim.energy();
+    const auto& lost = sim.observer<EnergyDissipation<double>>();
+    const auto& counts = sim.observer<CollisionCounter>();
+    CHECK(checks > 10);
+    CHECK(worst <= 1e-9);
+    CHECK(sim.shots_in_flight() == 0);
+    CHECK(sim.shots_emitted() == scale_shots);
+    if (scale_shots >= 50) CHECK(counts.shot_shot > 0);  // (the sanitize build's 8 may miss)
+    CHECK(ledger.gravity_work != 0);
+    // Multi-rate: most shot-steps are free flight, far fewer fine steps than shots x steps.
+    if (substeps > 0) CHECK(sim.fine_particle_steps() * 4 < sim.particle_steps());
+    CHECK(std::abs(ledger.emitted - ledger.removed + ledger.gravity_work +
+                   ledger.shot_target_work + ledger.shot_shot_work) <= 1e-9 * ledger.emitted);
+    // All episodes closed: what the observers summed is what the ledger booked.
+    CHECK(lost.shot_target == doctest::Approx(-ledger.shot_target_work).epsilon(1e-12));
+    CHECK(lost.shot_shot == doctest::Approx(-ledger.shot_shot_work).epsilon(1e-12));
+    CHECK(counts.shot_target >= scale_shots);
+    CHECK(lost.shot_target > 0);
+    // Emitted energy is N 1/2 m v^2 (no speed spread; gravity adds < 1e-6 over the emission).
+    CHECK(ledger.emitted == doctest::Approx(scale_shots * 0.5 * shot_mass * 1e4).epsilon(1e-6));
+    // Spot counts: later impacts near earlier ones raise the table's CoR.
+    const auto& log = sim.observer<ImpactLog<double>>().records();
+    std::size_t repeated = 0;
+    for (const auto& r : log) {
+      CHECK(r.normal_restitution ==
+            ImpactCountTable<double>{}.normal({r.impact_speed, r.impact_angle, r.spot_count}));
+      // Brute force: earlier impacts within one shot diameter (same-step starts may go either way).
+      std::size_t earlier = 0, same_step = 0;
+      for (const auto& q : log) {
+        if (&q == &r || (q.point - r.point).norm() > 0.58e-3) continue;
+        earlier += q.time < r.time;
+        same_step += q.time == r.time;
+      }
+      CHECK(r.spot_count >= earlier);
+      CHECK(r.spot_count <= earlier + same_step);
+      repeated += r.spot_count > 0;
     }
-    CHECK(r.spot_count >= earlier);
-    CHECK(r.spot_count <= earlier + same_step);
-    repeated += r.spot_count > 0;
+    CHECK(repeated > 0);
   }
-  CHECK(repeated > 0);
 }
 
 TEST_CASE("the same seed gives a byte-identical impact log; another seed does not") {
