@@ -10,10 +10,10 @@
 #include <algorithm>
 #include <cstdint>
 #include <string>
-#include <unordered_map>
 #include <vector>
 #include <xsimd/xsimd.hpp>
 
+#include "peendem/core/detail/flat_map.hpp"
 #include "peendem/core/effective.hpp"
 #include "peendem/core/error.hpp"
 
@@ -245,7 +245,7 @@ private:
   aligned_vector<T> radius_, mass_, inverse_inertia_;
   std::vector<id_type> id_;
   std::vector<std::uint32_t> material_;
-  std::unordered_map<id_type, std::uint32_t> index_of_id_;
+  detail::FlatMap<id_type, std::uint32_t, detail::IdHash> index_of_id_;  ///< id -> index
   id_type next_id_ = 0;
 };
 
