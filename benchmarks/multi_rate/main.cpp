@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "../common/positional.hpp"
 #include "peendem/observe/statistics.hpp"
 #include "peendem/peendem.hpp"
 #include "peendem/scene/paper_scene.hpp"
@@ -64,9 +65,11 @@ struct Config {
 }  // namespace
 
 int main(int argc, char** argv) {
-  const std::size_t shots = argc > 1 ? std::size_t(std::atol(argv[1])) : 10000;
-  const int seeds = argc > 2 ? std::max(1, std::atoi(argv[2])) : 4;
-  const double angle = argc > 3 ? std::atof(argv[3]) : 90.0;
+  const char* usage = "multi_rate_error [shots=10000] [seeds=4] [angle_deg=90]";
+  using peendem_bench::positional;
+  const auto shots = std::size_t(positional(argc, argv, 1, 10000, 1, 1e8, "shots", usage));
+  const int seeds = int(positional(argc, argv, 2, 4, 1, 1000, "seeds", usage));
+  const double angle = positional(argc, argv, 3, 90, 1, 90, "angle_deg", usage);
   (void)run(0.2, 0, 99, 20, angle);  // builds the restitution maps outside the clock
   const std::vector<Config> configs = {
       {"fixed 0.05 T_R (reference)", 0.05, 0}, {"fixed 0.2 T_R", 0.2, 0},

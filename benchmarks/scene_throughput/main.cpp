@@ -14,6 +14,7 @@
 #include <cstdlib>
 #include <vector>
 
+#include "../common/positional.hpp"
 #include "peendem/observe/statistics.hpp"
 #include "peendem/peendem.hpp"
 #include "peendem/scene/paper_scene.hpp"
@@ -59,9 +60,11 @@ Row run(double angle, int resolved_steps, int substeps, std::size_t shots, doubl
 }  // namespace
 
 int main(int argc, char** argv) {
-  const std::size_t shots = argc > 1 ? std::size_t(std::atol(argv[1])) : 10000;
-  const int repeats = argc > 2 ? std::atoi(argv[2]) : 1;
-  const double skin = argc > 3 ? std::atof(argv[3]) : 0.25 * 0.29e-3;  // Verlet skin (m)
+  const char* usage = "scene_throughput [shots] [repeats] [skin_m]";
+  using peendem_bench::positional;
+  const auto shots = std::size_t(positional(argc, argv, 1, 10000, 1, 1e8, "shots", usage));
+  const int repeats = int(positional(argc, argv, 2, 1, 1, 1000, "repeats", usage));
+  const double skin = positional(argc, argv, 3, 0.25 * 0.29e-3, 0, 0.01, "skin_m", usage);  // m
   std::printf("# paper scene, %zu shots, dt = 0.2 T_R, HashedCellList skin %g m, one core; "
               "CPU time (rates per CPU second) = median of %d runs\n", shots, skin, repeats);
   std::printf("%-6s %-12s %8s %8s %12s %10s %9s %8s %8s %9s %8s %8s %8s\n", "angle", "contacts",

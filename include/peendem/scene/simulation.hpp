@@ -890,11 +890,18 @@ private:
     if (n < 2) return;
     position_.resize(n);
     Vector3 sum = Vector3::Zero(), sum2 = Vector3::Zero();
-    for (std::size_t u = 0; u < n; ++u) {
-      position_[u] = store_of(u).position[local(u)];
-      sum += position_[u];
-      sum2 += position_[u].cwiseAbs2();
-    }
+    // Unified index: the particle store first, then the ballistic store (sort_active).
+    const auto gather = [&](const ParticleStore<T>& s, std::size_t offset) {
+      const T *x = s.position.x(), *y = s.position.y(), *z = s.position.z();
+      for (std::size_t i = 0; i < s.size(); ++i) {
+        const Vector3 p(x[i], y[i], z[i]);
+        position_[offset + i] = p;
+        sum += p;
+        sum2 += p.cwiseAbs2();
+      }
+    };
+    gather(store_, 0);
+    gather(ballistic_, store_.size());
     // A 2-D grid over the two axes of largest variance (the shots overlap least seen along
     // the third), cells at least as wide as the widest reach, filled by counting sort; each
     // cell is tested against itself and its four forward neighbours, pairs by their gap.
