@@ -1360,8 +1360,10 @@ private:
   std::size_t resolved_impacts_ = 0, aborted_resolved_ = 0;
   [[no_unique_address]] pair_contact_storage shot_{};
   std::vector<TargetKey> ended_target_;
-  std::vector<std::uint32_t> pair_order_;
   std::vector<WallContact<T>> mesh_contacts_;
+  /// The force pass's order of the shot-shot episodes (evaluate_forces); absent without pairs.
+  [[no_unique_address]] std::conditional_t<has_shot_shot, std::vector<std::uint32_t>,
+                                           detail::Empty<3>> pair_order_{};
   [[no_unique_address]] std::conditional_t<has_shot_shot, std::vector<detail::PairIdKey>,
                                            detail::Empty<2>> ended_pairs_{};
   EnergyLedger<T> energy_;
