@@ -98,3 +98,40 @@ TEST_CASE("the same operations give the same iteration order (determinism)") {
   };
   CHECK(build() == build());
 }
+
+TEST_CASE("reorder puts the listed entries in front; lookups near a hint read them in order") {
+  FlatMap<std::uint64_t, int, IdHash> m;
+  for (std::uint64_t k = 0; k < 100; ++k) m[k] = int(k);
+  for (std::uint64_t k = 0; k < 100; k += 3) m.erase(k);  // scrambles the order
+  // The order a pass meets the keys in: descending, every other one.
+  std::vector<std::uint32_t> order;
+  std::vector<std::uint64_t> keys;
+  for (std::uint64_t k = 100; k-- > 0;)
+    if (k % 3 != 0 && k % 2 == 0) {
+      order.push_back(std::uint32_t(m.index_of(k)));
+      keys.push_back(k);
+    }
+  const std::size_t size = m.size();
+  m.reorder(order);
+  REQUIRE(m.size() == size);
+  for (std::size_t i = 0; i < keys.size(); ++i)
+    CHECK(m.begin()[std::ptrdiff_t(i)].first == keys[i]);
+  for (std::uint64_t k = 0; k < 100; ++k) {
+    CHECK(m.count(k) == (k % 3 != 0));
+    if (k % 3 != 0) CHECK(m.find(k)->second == int(k));
+  }
+  CHECK(m.index_of(3) == m.size());  // absent
+  // The same pass again: every lookup is the entry at the hint, and a new key appends.
+  std::size_t hint = 0;
+  for (std::size_t i = 0; i < keys.size(); ++i) {
+    const auto [it, inserted] = m.try_emplace_near(keys[i], hint);
+    CHECK_FALSE(inserted);
+    CHECK(std::size_t(it - m.begin()) == i);
+    CHECK(hint == i + 1);
+  }
+  const std::size_t before = hint;
+  const auto [it, inserted] = m.try_emplace_near(1000, hint);
+  CHECK(inserted);
+  CHECK(std::size_t(it - m.begin()) == m.size() - 1);
+  CHECK(hint == before);  // a new entry leaves the hint where it was
+}
