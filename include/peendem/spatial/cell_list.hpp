@@ -15,6 +15,9 @@
 //     moves forward (no random look-ups), and each candidate pair is met exactly once;
 //  5. pairs, packed as one integer (first, second), are radix-sorted: the list is i-major and
 //     depends on the input only, not on the storage order of cells (deterministic).
+// Up to brute_force_limit (12) particles, a build skips the cells and tests every pair i < j
+// with the same criterion, giving the same i-major list (a multi-rate scene's few active shots
+// rebuild often).
 //
 // Verlet criterion (`update`): while no particle has moved more than skin/2 from where it was at
 // the last build, two particles now closer than r_i + r_j were closer than r_i + r_j + skin then,
