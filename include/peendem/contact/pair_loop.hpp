@@ -26,6 +26,7 @@
 #pragma once
 
 #include <algorithm>
+#include <cmath>
 #include <concepts>
 #include <cstddef>
 #include <cstdint>
@@ -34,6 +35,7 @@
 #include <xsimd/xsimd.hpp>
 
 #include "peendem/contact/contact_law.hpp"
+#include "peendem/contact/detail/avx512_listing.hpp"
 #include "peendem/core/error.hpp"
 #include "peendem/core/lanes.hpp"
 #include "peendem/core/particles.hpp"
@@ -315,6 +317,26 @@ struct lane_type<simd_lanes<Arch, G>, T> {
   using type = xsimd::batch<T, Arch>;
 };
 
+template <class Lanes>
+struct lanes_arch {
+  using type = void;
+};
+template <class Arch, gather_mode G>
+struct lanes_arch<simd_lanes<Arch, G>> {
+  using type = Arch;
+};
+
+/// Whether pass 1 (and the geometry and history of pass 1b) runs as the AVX-512 listing
+/// (detail/avx512_listing.hpp): batch lanes of an AVX-512 architecture in a translation unit
+/// compiled for it, over particles with unit-stride arrays.
+template <class Lanes, class T, class Access>
+inline constexpr bool vector_listing = [] {
+  using Arch = typename lanes_arch<Lanes>::type;
+  if constexpr (std::is_void_v<Arch>) return false;
+  else return std::is_base_of_v<xsimd::avx512f, Arch> && HasSoaArrays<Access> &&
+              avx512_listing_available<T>;
+}();
+
 template <class S>
 struct lane_io {
   static constexpr std::size_t width = 1;
@@ -386,10 +408,16 @@ PEENDEM_PAIR_INLINE PairGeometry<S> pair_geometry(const RelativeLanes<S>& in) {
 /// square root. At the touch (|delta| of an ulp) it may decide differently from delta > 0; the
 /// contact dropped or kept there carries no elastic force. Scalar and batch paths share this
 /// (scalar) pass, so both list exactly the same pairs.
+/// The roundings are spelled out (fused multiply-adds where the target has them) so that the
+/// vector test of the AVX-512 listing below decides exactly as this one.
 template <class T>
 PEENDEM_PAIR_INLINE T pair_contact_measure(const Vec3<T>& d, T ri, T rj) {
   const T reach = ri + rj;
-  return reach * reach - dot(d, d);
+#if defined(__FMA__)
+  return std::fma(reach, reach, -std::fma(d.z, d.z, std::fma(d.y, d.y, d.x * d.x)));
+#else
+  return reach * reach - (d.z * d.z + (d.y * d.y + d.x * d.x));
+#endif
 }
 
 /// The physics of a block of pairs, written once over S (T or a batch).
@@ -498,6 +526,27 @@ PEENDEM_PAIR_INLINE void gather_motion(const SoaArrays<T>& a, const std::uint32_
   if constexpr (Need::tangential) l.wi = g3(a.angular_velocity, ii), l.wj = g3(a.angular_velocity, jj);
 }
 
+/// Pass 1b's motion part: velocity differences and spins of the listed contacts by scalar loads
+/// (unless pass 2 gathers them by hardware).
+template <class Need, bool Hardware, class Access, class Buf>
+PEENDEM_PAIR_INLINE void fill_motion_lanes(const Access& particles, Buf& buf, std::size_t listed) {
+  if constexpr (Hardware || !(Need::velocity || Need::tangential)) return;
+  else
+    for (std::size_t l = 0; l < listed; ++l) {
+      opaque(l);
+      const std::uint32_t i = buf.first[l], j = buf.second[l];
+      if constexpr (Need::velocity) {
+        const Vec3<typename Access::scalar_type> dv = particles.velocity(i) - particles.velocity(j);
+        buf.dv[0][l] = dv.x, buf.dv[1][l] = dv.y, buf.dv[2][l] = dv.z;
+      }
+      if constexpr (Need::tangential) {
+        const auto wi = particles.angular_velocity(i), wj = particles.angular_velocity(j);
+        buf.wi[0][l] = wi.x, buf.wi[1][l] = wi.y, buf.wi[2][l] = wi.z;
+        buf.wj[0][l] = wj.x, buf.wj[1][l] = wj.y, buf.wj[2][l] = wj.z;
+      }
+    }
+}
+
 /// The loop, in chunks of candidate pairs, each in passes (the scalar passes are shared by both
 /// paths, so scalar and batch list exactly the same contacts):
 ///  1. the contact test of every candidate (positions and radii only, scalar) into a byte per
@@ -532,10 +581,43 @@ void pair_loop(const Law& law, const ContactCoefficients<T>& coefficients, const
   alignas(64) std::uint32_t sel[pair_chunk];
   alignas(64) std::uint8_t touching[pair_chunk];
 
+  // Pass 1 (and 1b's geometry and history) as one AVX-512 pass where it applies.
+  constexpr bool vectorised = vector_listing<Lanes, T, Access>;
+  [[maybe_unused]] const bool listing = vectorised && pairs.stride == 1;
+  [[maybe_unused]] const T* packed = nullptr;
+#if PEENDEM_AVX512_LISTING
+  if constexpr (vectorised && std::is_same_v<T, double>)
+    if (listing && pairs.size > 0) {
+      std::uint32_t top = 0;
+      for (std::size_t k = 0; k < pairs.size; ++k)
+        top = std::max(top, std::max(pairs.first[k], pairs.second[k]));
+      const SoaArrays<T> a = particles.soa();
+      packed = pack_xyzr(a.position, a.radius, std::size_t(top) + 1);
+    }
+#endif
+  T* history_slot[HS > 0 ? HS : 1] = {};
+  if constexpr (HS > 0)
+    for (int q = 0; q < HS; ++q) history_slot[q] = history->slot(q);
+
   for (std::size_t k0 = 0; k0 < pairs.size; k0 += pair_chunk) {
     const std::size_t m = pairs.size - k0 < pair_chunk ? pairs.size - k0 : pair_chunk;
-    // Pass 1: contact test, then the branch-free list of the contacts.
     std::size_t listed = 0;
+#if PEENDEM_AVX512_LISTING
+    if constexpr (vectorised) {
+      if (listing) {
+        const SoaArrays<T> a = particles.soa();
+        if constexpr (std::is_same_v<T, double>)
+          listed = list_contacts_packed<HS>(packed, pairs.first, pairs.second, k0, m, buf,
+                                            history_slot);
+        else
+          listed = list_contacts_avx512<HS>(a.position, a.radius, pairs.first, pairs.second, k0,
+                                            m, buf, history_slot);
+        fill_motion_lanes<need, hardware>(particles, buf, listed);
+      }
+    }
+#endif
+    if (!listing) {
+    // Pass 1: contact test, then the branch-free list of the contacts.
     for (std::size_t l = 0; l < m; ++l) {
       opaque(l);
       const std::size_t i = pairs.first_at(k0 + l), j = pairs.second_at(k0 + l);
@@ -557,19 +639,13 @@ void pair_loop(const Law& law, const ContactCoefficients<T>& coefficients, const
       const Vec3<T> d = particles.position(i) - particles.position(j);
       buf.d[0][l] = d.x, buf.d[1][l] = d.y, buf.d[2][l] = d.z;
       buf.ri[l] = particles.radius(i), buf.rj[l] = particles.radius(j);
-      if constexpr (need::velocity && !hardware) {
-        const Vec3<T> dv = particles.velocity(i) - particles.velocity(j);
-        buf.dv[0][l] = dv.x, buf.dv[1][l] = dv.y, buf.dv[2][l] = dv.z;
-      }
-      if constexpr (need::tangential && !hardware) {
-        const Vec3<T> wi = particles.angular_velocity(i), wj = particles.angular_velocity(j);
-        buf.wi[0][l] = wi.x, buf.wi[1][l] = wi.y, buf.wi[2][l] = wi.z;
-        buf.wj[0][l] = wj.x, buf.wj[1][l] = wj.y, buf.wj[2][l] = wj.z;
-      }
-      for (int q = 0; q < HS; ++q) buf.history[q][l] = history->slot(q)[k];
+      for (int q = 0; q < HS; ++q) buf.history[q][l] = history_slot[q][k];
+    }
+    fill_motion_lanes<need, hardware>(particles, buf, listed);
     }
     // The chunk's history is reset (contiguous stores); pass 2 writes the contacts' back.
-    for (int q = 0; q < HS; ++q) std::fill_n(history->slot(q) + k0, m, T(0));
+    if (!listing)  // (the vector listing resets the candidates not in contact itself)
+      for (int q = 0; q < HS; ++q) std::fill_n(history->slot(q) + k0, m, T(0));
     const std::size_t padded = (listed + W - 1) / W * W;
     for (std::size_t l = listed; l < padded; ++l) {
       buf.first[l] = buf.first[0], buf.second[l] = buf.second[0], buf.pair[l] = buf.pair[0];

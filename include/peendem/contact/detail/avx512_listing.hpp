@@ -1,0 +1,237 @@
+// peendem/contact/detail/avx512_listing.hpp: pass 1 of the pair loop (contact/pair_loop.hpp)
+// in AVX-512 for unit-stride particle arrays: the contact test of a whole batch of candidates
+// at once, and the compaction of the candidates in contact into the chunk's lane buffers with
+// the architecture's compress instructions. It fills what the scalar passes 1 and 1b fill for
+// the geometry (pair indices, relative position, radii) and the history, and decides exactly
+// as the scalar test (pair_contact_measure: the same fused roundings), so every path lists the
+// same contacts. xsimd 8.1 has neither compress nor a 32-bit-index gather for 64-bit lanes, so
+// this one pass is written in intrinsics; the physics stays in the law's single text.
+//
+// Candidates are tested 8 (double) or 16 (float) at a time, with the positions and radii of both
+// particles fetched by the hardware gather, the tail of a chunk masked. Each batch's contacts
+// are compressed into the low lanes and stored unaligned at the running count: up to a batch
+// width of lanes past the count are written and overwritten by the next batch (the buffers have
+// lane_pad spare lanes).
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <type_traits>
+
+#include "peendem/core/particles.hpp"
+
+#if defined(__AVX512F__) && defined(__AVX512VL__) && defined(__FMA__)
+#include <immintrin.h>
+#define PEENDEM_AVX512_LISTING 1
+#else
+#define PEENDEM_AVX512_LISTING 0
+#endif
+
+namespace peendem::detail {
+
+/// Whether this translation unit has the AVX-512 listing for T.
+template <class T>
+inline constexpr bool avx512_listing_available =
+    PEENDEM_AVX512_LISTING && (std::is_same_v<T, double> || std::is_same_v<T, float>);
+
+#if PEENDEM_AVX512_LISTING
+
+template <class T>
+struct avx512_ops;
+
+template <>
+struct avx512_ops<double> {
+  static constexpr std::size_t width = 8;
+  using vec = __m512d;
+  using mask = __mmask8;
+  using index = __m256i;
+  static mask valid(std::size_t n) noexcept {
+    return n >= width ? mask(0xFF) : mask((1u << n) - 1u);
+  }
+  static index load_index(mask m, const std::uint32_t* p) noexcept {
+    return _mm256_maskz_loadu_epi32(m, p);
+  }
+  static index lane_numbers(std::uint32_t base) noexcept {
+    return _mm256_add_epi32(_mm256_set1_epi32(int(base)), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
+  }
+  static vec gather(mask m, index i, const double* p) noexcept {
+    return _mm512_mask_i32gather_pd(_mm512_setzero_pd(), m, i, p, 8);
+  }
+  static vec load(mask m, const double* p) noexcept { return _mm512_maskz_loadu_pd(m, p); }
+  static void store_zero(double* p, mask m) noexcept { _mm512_mask_storeu_pd(p, m, _mm512_setzero_pd()); }
+  static vec sub(vec a, vec b) noexcept { return _mm512_sub_pd(a, b); }
+  static vec add(vec a, vec b) noexcept { return _mm512_add_pd(a, b); }
+  static vec mul(vec a, vec b) noexcept { return _mm512_mul_pd(a, b); }
+  static vec fmadd(vec a, vec b, vec c) noexcept { return _mm512_fmadd_pd(a, b, c); }
+  static vec fmsub(vec a, vec b, vec c) noexcept { return _mm512_fmsub_pd(a, b, c); }
+  static mask positive(mask m, vec a) noexcept {
+    return _mm512_mask_cmp_pd_mask(m, a, _mm512_setzero_pd(), _CMP_GT_OQ);
+  }
+  static void compress_store(double* p, mask m, vec a) noexcept {
+    _mm512_storeu_pd(p, _mm512_maskz_compress_pd(m, a));
+  }
+  static void compress_store(std::uint32_t* p, mask m, index a) noexcept {
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(p), _mm256_maskz_compress_epi32(m, a));
+  }
+  static std::size_t count(mask m) noexcept { return std::size_t(__builtin_popcount(unsigned(m))); }
+};
+
+template <>
+struct avx512_ops<float> {
+  static constexpr std::size_t width = 16;
+  using vec = __m512;
+  using mask = __mmask16;
+  using index = __m512i;
+  static mask valid(std::size_t n) noexcept {
+    return n >= width ? mask(0xFFFF) : mask((1u << n) - 1u);
+  }
+  static index load_index(mask m, const std::uint32_t* p) noexcept {
+    return _mm512_maskz_loadu_epi32(m, p);
+  }
+  static index lane_numbers(std::uint32_t base) noexcept {
+    return _mm512_add_epi32(_mm512_set1_epi32(int(base)),
+                            _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15));
+  }
+  static vec gather(mask m, index i, const float* p) noexcept {
+    return _mm512_mask_i32gather_ps(_mm512_setzero_ps(), m, i, p, 4);
+  }
+  static vec load(mask m, const float* p) noexcept { return _mm512_maskz_loadu_ps(m, p); }
+  static void store_zero(float* p, mask m) noexcept { _mm512_mask_storeu_ps(p, m, _mm512_setzero_ps()); }
+  static vec sub(vec a, vec b) noexcept { return _mm512_sub_ps(a, b); }
+  static vec add(vec a, vec b) noexcept { return _mm512_add_ps(a, b); }
+  static vec mul(vec a, vec b) noexcept { return _mm512_mul_ps(a, b); }
+  static vec fmadd(vec a, vec b, vec c) noexcept { return _mm512_fmadd_ps(a, b, c); }
+  static vec fmsub(vec a, vec b, vec c) noexcept { return _mm512_fmsub_ps(a, b, c); }
+  static mask positive(mask m, vec a) noexcept {
+    return _mm512_mask_cmp_ps_mask(m, a, _mm512_setzero_ps(), _CMP_GT_OQ);
+  }
+  static void compress_store(float* p, mask m, vec a) noexcept {
+    _mm512_storeu_ps(p, _mm512_maskz_compress_ps(m, a));
+  }
+  static void compress_store(std::uint32_t* p, mask m, index a) noexcept {
+    _mm512_storeu_si512(p, _mm512_maskz_compress_epi32(m, a));
+  }
+  static std::size_t count(mask m) noexcept { return std::size_t(__builtin_popcount(unsigned(m))); }
+};
+
+/// Lists the contacts among candidates k0 .. k0 + m - 1 (first/second: unit-stride index
+/// arrays) into buf's first, second, pair, d, ri, rj and, for HS > 0, history lanes (read from
+/// `slots[q] + k0`); returns how many. Positions and radii: unit-stride arrays x, y, z, r.
+template <int HS, class T, class Buf>
+[[gnu::always_inline]] inline std::size_t list_contacts_avx512(
+    const T* const (&x)[3], const T* r, const std::uint32_t* first, const std::uint32_t* second,
+    std::size_t k0, std::size_t m, Buf& buf, T* const* slots) noexcept {
+  using op = avx512_ops<T>;
+  using mask = typename op::mask;
+  constexpr std::size_t w = op::width;
+  std::size_t listed = 0;
+  for (std::size_t l = 0; l < m; l += w) {
+    const auto valid = op::valid(m - l);
+    const auto i = op::load_index(valid, first + k0 + l);
+    const auto j = op::load_index(valid, second + k0 + l);
+    const auto dx = op::sub(op::gather(valid, i, x[0]), op::gather(valid, j, x[0]));
+    const auto dy = op::sub(op::gather(valid, i, x[1]), op::gather(valid, j, x[1]));
+    const auto dz = op::sub(op::gather(valid, i, x[2]), op::gather(valid, j, x[2]));
+    const auto ri = op::gather(valid, i, r), rj = op::gather(valid, j, r);
+    const auto reach = op::add(ri, rj);
+    // pair_contact_measure's roundings: fma(reach, reach, -fma(dz, dz, fma(dy, dy, dx dx)))
+    const auto dd = op::fmadd(dz, dz, op::fmadd(dy, dy, op::mul(dx, dx)));
+    const auto hit = op::positive(valid, op::fmsub(reach, reach, dd));
+    op::compress_store(buf.first + listed, hit, i);
+    op::compress_store(buf.second + listed, hit, j);
+    op::compress_store(buf.pair + listed, hit, op::lane_numbers(std::uint32_t(k0 + l)));
+    op::compress_store(buf.d[0] + listed, hit, dx);
+    op::compress_store(buf.d[1] + listed, hit, dy);
+    op::compress_store(buf.d[2] + listed, hit, dz);
+    op::compress_store(buf.ri + listed, hit, ri);
+    op::compress_store(buf.rj + listed, hit, rj);
+    for (int q = 0; q < HS; ++q) {
+      T* slot = slots[q] + k0 + l;
+      op::compress_store(buf.history[q] + listed, hit, op::load(valid, slot));
+      op::store_zero(slot, mask(valid & ~hit));  // no contact: history reset
+    }
+    listed += op::count(hit);
+  }
+  return listed;
+}
+
+/// Positions and radius of particles 0 .. n - 1 packed as x, y, z, r (32 bytes per particle),
+/// so one 256-bit load fetches what the contact test needs of a particle. Rebuilt per call into
+/// a buffer of the calling thread that only grows.
+inline const double* pack_xyzr(const double* const (&x)[3], const double* r, std::size_t n) {
+  thread_local aligned_vector<double> packed;
+  if (packed.size() < 4 * n) packed.resize(4 * n);
+  double* out = packed.data();
+  for (std::size_t i = 0; i < n; ++i) {
+    out[4 * i] = x[0][i], out[4 * i + 1] = x[1][i], out[4 * i + 2] = x[2][i];
+    out[4 * i + 3] = r[i];
+  }
+  return out;
+}
+
+/// x, y, z and r of the 8 particles idx[0..7] as four batches, lane l = particle idx[l]: eight
+/// 256-bit loads from the packed array and a 4 x 8 transpose (12 shuffles).
+[[gnu::always_inline]] inline void load_xyzr8(const double* packed, const std::uint32_t* idx,
+                                              __m512d& x, __m512d& y, __m512d& z, __m512d& r) {
+  auto row = [&](int l) { return _mm256_load_pd(packed + 4 * std::size_t(idx[l])); };
+  auto join = [](__m256d lo, __m256d hi) {
+    return _mm512_insertf64x4(_mm512_castpd256_pd512(lo), hi, 1);
+  };
+  // t0 = [p0 | p2], t1 = [p1 | p3], t2 = [p4 | p6], t3 = [p5 | p7] (p = x y z r)
+  const __m512d t0 = join(row(0), row(2)), t1 = join(row(1), row(3));
+  const __m512d t2 = join(row(4), row(6)), t3 = join(row(5), row(7));
+  // u0 = [x0 x1 | z0 z1 | x2 x3 | z2 z3], u1 = [y0 y1 | r0 r1 | y2 y3 | r2 r3], u2, u3 for 4..7
+  const __m512d u0 = _mm512_unpacklo_pd(t0, t1), u1 = _mm512_unpackhi_pd(t0, t1);
+  const __m512d u2 = _mm512_unpacklo_pd(t2, t3), u3 = _mm512_unpackhi_pd(t2, t3);
+  x = _mm512_shuffle_f64x2(u0, u2, 0x88), z = _mm512_shuffle_f64x2(u0, u2, 0xDD);
+  y = _mm512_shuffle_f64x2(u1, u3, 0x88), r = _mm512_shuffle_f64x2(u1, u3, 0xDD);
+}
+
+/// list_contacts_avx512 for double from the packed x, y, z, r array (pack_xyzr).
+template <int HS, class Buf>
+[[gnu::always_inline]] inline std::size_t list_contacts_packed(
+    const double* packed, const std::uint32_t* first, const std::uint32_t* second,
+    std::size_t k0, std::size_t m, Buf& buf, double* const* slots) noexcept {
+  using T = double;
+  using op = avx512_ops<double>;
+  using mask = op::mask;
+  std::size_t listed = 0;
+  for (std::size_t l = 0; l < m; l += 8) {
+    const auto valid = op::valid(m - l);
+    const std::uint32_t* fi = first + k0 + l;
+    const std::uint32_t* si = second + k0 + l;
+    alignas(32) std::uint32_t tail_i[8], tail_j[8];
+    if (m - l < 8) {  // the chunk's last candidates: lanes past them repeat the first
+      for (std::size_t q = 0; q < 8; ++q)
+        tail_i[q] = fi[q < m - l ? q : 0], tail_j[q] = si[q < m - l ? q : 0];
+      fi = tail_i, si = tail_j;
+    }
+    __m512d xi, yi, zi, ri, xj, yj, zj, rj;
+    load_xyzr8(packed, fi, xi, yi, zi, ri);
+    load_xyzr8(packed, si, xj, yj, zj, rj);
+    const __m512d dx = _mm512_sub_pd(xi, xj), dy = _mm512_sub_pd(yi, yj);
+    const __m512d dz = _mm512_sub_pd(zi, zj), reach = _mm512_add_pd(ri, rj);
+    // pair_contact_measure's roundings: fma(reach, reach, -fma(dz, dz, fma(dy, dy, dx dx)))
+    const __m512d dd = _mm512_fmadd_pd(dz, dz, _mm512_fmadd_pd(dy, dy, _mm512_mul_pd(dx, dx)));
+    const auto hit = op::positive(valid, _mm512_fmsub_pd(reach, reach, dd));
+    op::compress_store(buf.first + listed, hit, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(fi)));
+    op::compress_store(buf.second + listed, hit, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(si)));
+    op::compress_store(buf.pair + listed, hit, op::lane_numbers(std::uint32_t(k0 + l)));
+    op::compress_store(buf.d[0] + listed, hit, dx);
+    op::compress_store(buf.d[1] + listed, hit, dy);
+    op::compress_store(buf.d[2] + listed, hit, dz);
+    op::compress_store(buf.ri + listed, hit, ri);
+    op::compress_store(buf.rj + listed, hit, rj);
+    for (int q = 0; q < HS; ++q) {
+      T* slot = slots[q] + k0 + l;
+      op::compress_store(buf.history[q] + listed, hit, op::load(valid, slot));
+      op::store_zero(slot, mask(valid & ~hit));  // no contact: history reset
+    }
+    listed += op::count(hit);
+  }
+  return listed;
+}
+
+#endif  // PEENDEM_AVX512_LISTING
+
+}  // namespace peendem::detail
