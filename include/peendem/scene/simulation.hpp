@@ -37,7 +37,9 @@
 
 #include <Eigen/Core>
 #include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstring>
 #include <cstddef>
 #include <cstdint>
 #include <limits>
@@ -473,17 +475,30 @@ private:
         w += store_.mass(i) * settings_.gravity.dot(v_bar(std::uint32_t(i)));
       energy_.gravity_work += h * w;
     }
-    for (int c = 0; c < 3; ++c) {
-      T* v = store_.velocity.component(c);
-      T* w = store_.angular_velocity.component(c);
-      const T* f = store_.force.component(c);
-      const T* tau = store_.torque.component(c);
-      const T* m = store_.mass();
-      const T* inv_i = store_.inverse_inertia();
-      for (std::size_t i = 0; i < n; ++i) {
-        v[i] += h / m[i] * f[i];
-        w[i] += h * inv_i[i] * tau[i];
-      }
+    // One pass over all six arrays: h / m and h I^-1 once per shot (the values each
+    // component's update used before), the three components then updated in turn. The arrays
+    // are distinct allocations; the pragma spares the compiler's 14-pointer overlap test,
+    // which it gives up on (the loop would stay scalar).
+    T *vx = store_.velocity.x(), *vy = store_.velocity.y(), *vz = store_.velocity.z();
+    T *wx = store_.angular_velocity.x(), *wy = store_.angular_velocity.y(),
+      *wz = store_.angular_velocity.z();
+    const T *fx = store_.force.x(), *fy = store_.force.y(), *fz = store_.force.z();
+    const T *tx = store_.torque.x(), *ty = store_.torque.y(), *tz = store_.torque.z();
+    const T* m = store_.mass();
+    const T* inv_i = store_.inverse_inertia();
+#if defined(__clang__)
+#pragma clang loop vectorize(assume_safety)
+#elif defined(__GNUC__)
+#pragma GCC ivdep
+#endif
+    for (std::size_t i = 0; i < n; ++i) {
+      const T h_over_m = h / m[i], h_inv_i = h * inv_i[i];
+      vx[i] += h_over_m * fx[i];
+      vy[i] += h_over_m * fy[i];
+      vz[i] += h_over_m * fz[i];
+      wx[i] += h_inv_i * tx[i];
+      wy[i] += h_inv_i * ty[i];
+      wz[i] += h_inv_i * tz[i];
     }
   }
 
@@ -496,8 +511,22 @@ private:
     }
   }
 
+  /// Removes the shots outside the domain, from the last index down (a removal moves the last
+  /// shot, already checked, into the hole). A vectorised count of the shots outside (the same
+  /// test as inside_domain, NaN outside) comes first: usually there are none.
   void remove_outside() {
-    for (std::size_t i = store_.size(); i-- > 0;) {
+    const std::size_t n = store_.size();
+    const T *x = store_.position.x(), *y = store_.position.y(), *z = store_.position.z();
+    const T lo0 = settings_.domain_lower[0], lo1 = settings_.domain_lower[1],
+            lo2 = settings_.domain_lower[2];
+    const T hi0 = settings_.domain_upper[0], hi1 = settings_.domain_upper[1],
+            hi2 = settings_.domain_upper[2];
+    std::uint32_t outside = 0;
+    for (std::size_t i = 0; i < n; ++i)
+      outside += !((x[i] >= lo0) & (x[i] <= hi0) & (y[i] >= lo1) & (y[i] <= hi1) &
+                   (z[i] >= lo2) & (z[i] <= hi2));
+    if (outside == 0) return;
+    for (std::size_t i = n; i-- > 0;) {
       if (inside_domain(Vector3(store_.position[i]))) continue;
       require_finite_state(store_, i);
       energy_.removed += kinetic_energy_of(i);
@@ -581,29 +610,105 @@ private:
     }
   }
 
+  /// Analytic walls. A branch-free pass over the particle arrays (list_near_wall) lists the
+  /// few shots near the wall; the exact test below runs on those only, and wall_contacts_ is
+  /// filled for the ones it finds near (near_wall_ lists them, ascending). The shots left out
+  /// are the ones the exact test would find far: no contact, and no resolved contact can
+  /// start (their entry would have normal zero, no approach), so resolve_new_target_contacts
+  /// reads only the listed entries.
   template <class Wall>
   void target_contacts(const Wall& wall) {
-    const std::size_t n = store_.size();
     const T dt = settings_.time_step;
     const bool keep = settings_.resolved_steps_per_contact > 0;
-    if (keep) wall_contacts_.resize(n);
-    for (std::size_t i = 0; i < n; ++i) {
+    if (keep) wall_contacts_.resize(store_.size());
+    const std::size_t listed = list_near_wall(wall);
+    std::size_t kept = 0;
+    for (std::size_t k = 0; k < listed; ++k) {
+      const std::uint32_t i = near_wall_[k];
       const T radius = store_.radius(i);
       const Vector3 centre = store_.position[i];
       if constexpr (requires { wall.gap(centre, radius); }) {
         // Far from the wall (beyond what this step's approach could close): no contact, and
         // no resolved contact can start (normal zero: no approach).
         const T gap = wall.gap(centre, radius);
-        if (gap > T(2) * dt * store_.velocity[i].norm()) {
-          if (keep) wall_contacts_[i] = WallContact<T>{-gap, Vector3::Zero(), centre, 0};
-          continue;
-        }
+        if (gap > T(2) * dt * store_.velocity[i].norm()) continue;
       }
       const WallContact<T> contact = wall.contact(centre, radius);
+      near_wall_[kept++] = i;
       if (keep) wall_contacts_[i] = contact;  // positions do not change before the next drift
       if (!contact.touching()) continue;
       if (!resolved_.empty() && resolved_.count(store_.id(i))) continue;  // on its trajectory
       apply_target_contact(i, contact, 0);
+    }
+    near_wall_.resize(kept);
+  }
+
+  /// Fills near_wall_ with, in ascending order, every shot whose true gap to the wall could be
+  /// within 2 dt |v| (the exact test's "near"), and returns their number. Conservative: a bound
+  /// from below on the gap (exact for Box and Plane, the signed distance for a Rectangle, which
+  /// a point beyond its border only exceeds), |v| bounded by |vx| + |vy| + |vz|, and a relative
+  /// margin of 1024 eps that dwarfs the few-eps rounding of either computation; a NaN lists
+  /// the shot. Other walls list every shot. One vectorised pass sets a byte per shot, a second
+  /// collects the set bytes eight at a time (most words are zero: most shots are far).
+  template <class Wall>
+  std::size_t list_near_wall(const Wall& wall) {
+    const std::size_t n = store_.size();
+    near_wall_.resize(n);
+    constexpr bool prefiltered = std::is_same_v<Wall, Box<T>> || std::is_same_v<Wall, Plane<T>> ||
+                                 std::is_same_v<Wall, Rectangle<T>>;
+    if constexpr (!prefiltered) {
+      for (std::size_t i = 0; i < n; ++i) near_wall_[i] = std::uint32_t(i);
+      return n;
+    } else {
+      const std::size_t words = (n + 7) / 8;
+      near_flag_.resize(8 * words);
+      unsigned char* flag = near_flag_.data();
+      for (std::size_t i = n; i < 8 * words; ++i) flag[i] = 0;
+      const T two_dt = T(2) * settings_.time_step;
+      const T margin = T(1024) * std::numeric_limits<T>::epsilon();
+      const T *x = store_.position.x(), *y = store_.position.y(), *z = store_.position.z();
+      const T *vx = store_.velocity.x(), *vy = store_.velocity.y(), *vz = store_.velocity.z();
+      const T* r = store_.radius();
+      if constexpr (std::is_same_v<Wall, Box<T>>) {
+        const T lo0 = wall.min_corner()[0], lo1 = wall.min_corner()[1], lo2 = wall.min_corner()[2];
+        const T hi0 = wall.max_corner()[0], hi1 = wall.max_corner()[1], hi2 = wall.max_corner()[2];
+        const T keep_fraction = T(1) - margin;
+        // Distance beyond the box along one axis, 0 within (maxsd order: NaN stays NaN).
+        const auto beyond = [](T below, T above) {
+          const T d = below > above ? below : above;
+          return T(0) > d ? T(0) : d;
+        };
+        for (std::size_t i = 0; i < n; ++i) {
+          const T dx = beyond(lo0 - x[i], x[i] - hi0);
+          const T dy = beyond(lo1 - y[i], y[i] - hi1);
+          const T dz = beyond(lo2 - z[i], z[i] - hi2);
+          const T reach = r[i] + two_dt * (std::abs(vx[i]) + std::abs(vy[i]) + std::abs(vz[i]));
+          flag[i] = !((dx * dx + dy * dy + dz * dz) * keep_fraction > reach * reach);
+        }
+      } else {
+        Vector3 p, nrm;
+        if constexpr (std::is_same_v<Wall, Plane<T>>) p = wall.point(), nrm = wall.normal();
+        else p = wall.centre(), nrm = wall.normal();
+        const T p0 = p[0], p1 = p[1], p2 = p[2], n0 = nrm[0], n1 = nrm[1], n2 = nrm[2];
+        for (std::size_t i = 0; i < n; ++i) {
+          const T dx = x[i] - p0, dy = y[i] - p1, dz = z[i] - p2;
+          const T s = n0 * dx + n1 * dy + n2 * dz;
+          const T reach = r[i] + two_dt * (std::abs(vx[i]) + std::abs(vy[i]) + std::abs(vz[i]));
+          const T scale = std::abs(dx) + std::abs(dy) + std::abs(dz) + reach;
+          flag[i] = !(s - reach > margin * scale);
+        }
+      }
+      std::uint32_t* out = near_wall_.data();
+      std::size_t count = 0;
+      for (std::size_t w = 0; w < words; ++w) {
+        std::uint64_t bits;
+        std::memcpy(&bits, flag + 8 * w, 8);  // bytes 0 or 1: bit 8 k set for shot 8 w + k
+        while (bits) {
+          out[count++] = std::uint32_t(8 * w + std::size_t(std::countr_zero(bits)) / 8);
+          bits &= bits - 1;
+        }
+      }
+      return count;
     }
   }
 
@@ -1153,9 +1258,8 @@ private:
   template <class Wall>
   void resolve_new_target_contacts(const Wall& wall) {
     const T dt = settings_.time_step;
-    const std::size_t n = store_.size();
     candidates_.clear();
-    for (std::size_t i = 0; i < n; ++i) {
+    for (const std::uint32_t i : near_wall_) {  // the others are far (target_contacts)
       const Vector3 v = store_.velocity[i];
       const WallContact<T>& c = wall_contacts_[i];  // from this step's force evaluation
       const T gap = -c.overlap, approach = -v.dot(c.normal);
@@ -1356,7 +1460,9 @@ private:
   std::vector<id_type> released_, aborted_;
   std::vector<std::uint32_t> candidates_;
   std::vector<unsigned char> crowded_;
-  std::vector<WallContact<T>> wall_contacts_;
+  std::vector<WallContact<T>> wall_contacts_;  ///< of the shots in near_wall_ only
+  std::vector<std::uint32_t> near_wall_;       ///< shots near an analytic wall, this step
+  std::vector<unsigned char> near_flag_;       ///< list_near_wall's scratch
   std::size_t resolved_impacts_ = 0, aborted_resolved_ = 0;
   [[no_unique_address]] pair_contact_storage shot_{};
   std::vector<TargetKey> ended_target_;

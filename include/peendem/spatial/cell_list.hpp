@@ -97,13 +97,14 @@ public:
     const T* x = store.position.x();
     const T* y = store.position.y();
     const T* z = store.position.z();
+    const T *rx = ref_x_.data(), *ry = ref_y_.data(), *rz = ref_z_.data();
     constexpr std::size_t block = 512;  // branch-free inner loop, early exit per block
     for (std::size_t begin = 0; begin < n; begin += block) {
       const std::size_t end = std::min(n, begin + block);
-      bool moved = false;
+      std::uint32_t moved = 0;  // a count, not a bool: the compiler vectorises the sum
       for (std::size_t i = begin; i < end; ++i) {
-        const T dx = x[i] - ref_x_[i], dy = y[i] - ref_y_[i], dz = z[i] - ref_z_[i];
-        moved |= !(dx * dx + dy * dy + dz * dz <= limit);  // NaN counts: build() reports it
+        const T dx = x[i] - rx[i], dy = y[i] - ry[i], dz = z[i] - rz[i];
+        moved += !(dx * dx + dy * dy + dz * dz <= limit);  // NaN counts: build() reports it
       }
       if (moved) return true;
     }
