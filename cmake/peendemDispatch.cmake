@@ -15,7 +15,9 @@
 set(PEENDEM_DISPATCH_FLAGS_sse2 -msse2)
 set(PEENDEM_DISPATCH_FLAGS_sse4.2 -msse4.2)
 set(PEENDEM_DISPATCH_FLAGS_avx2 -mavx2 -mfma)
-set(PEENDEM_DISPATCH_FLAGS_avx512 -mavx2 -mfma -mavx512f -mavx512cd -mavx512dq -mavx512bw)
+# avx512 adds VL (every CPU with AVX-512BW has it): the loop's AVX-512 passes use 256-bit
+# compresses of the pair indices.
+set(PEENDEM_DISPATCH_FLAGS_avx512 -mavx2 -mfma -mavx512f -mavx512cd -mavx512dq -mavx512bw -mavx512vl)
 set(PEENDEM_DISPATCH_ORDER avx512 avx2 sse4.2 sse2)  # best first, as xsimd::dispatch walks
 
 function(peendem_add_dispatched_kernels name)

@@ -9,8 +9,10 @@
 //     |F_simd - F_scalar|_inf <= B c eps |F_scalar|_inf   (same for torques and history springs)
 // with B = 4 for normal-only laws and B = 64 for Mindlin over 4 steps of history (its tangential
 // velocity v - (v.n) n cancels too, and the Coulomb switch amplifies). Printed as "max scaled
-// ulp". Both paths share the scalar contact test and the scalar loads of relative position and
-// velocity, so the only source of difference is the compiler's FMA contraction inside the law.
+// ulp". Both paths make the same contact test with the same roundings (the AVX-512 loop's vector
+// test included) and the same relative position and velocity, so the differences come from the
+// compiler's FMA contraction inside the law and, in the AVX-512 loop, from the order of the sums
+// (per particle rows, then added).
 // The scalar loop is checked against the reference (Eigen, binary_impact.hpp's kinematics) to
 // 64 c eps.
 #pragma once

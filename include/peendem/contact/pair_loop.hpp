@@ -35,7 +35,7 @@
 #include <xsimd/xsimd.hpp>
 
 #include "peendem/contact/contact_law.hpp"
-#include "peendem/contact/detail/avx512_listing.hpp"
+#include "peendem/contact/detail/avx512_passes.hpp"
 #include "peendem/core/error.hpp"
 #include "peendem/core/lanes.hpp"
 #include "peendem/core/particles.hpp"
@@ -88,6 +88,18 @@ concept HasSoaArrays = requires(const A& a) {
   { a.soa() } -> std::same_as<SoaArrays<typename A::scalar_type>>;
 };
 
+/// Unit-stride force and torque arrays of a ParticleAccess that has them (optional
+/// `soa_outputs()`): lets the AVX-512 loop add its per-particle sums in batches.
+template <class T>
+struct SoaOutputs {
+  T* force[3];
+  T* torque[3];
+};
+template <class A>
+concept HasSoaOutputs = requires(const A& a) {
+  { a.soa_outputs() } -> std::same_as<SoaOutputs<typename A::scalar_type>>;
+};
+
 /// ParticleStore as a ParticleAccess (pointers taken at construction: do not add or remove
 /// particles while it is in use).
 template <class T>
@@ -115,6 +127,10 @@ public:
   }
   void add_torque(std::size_t i, const Vec3<T>& t) noexcept {
     t_[0][i] += t.x, t_[1][i] += t.y, t_[2][i] += t.z;
+  }
+  /// Unit-stride force and torque arrays (SoaOutputs).
+  SoaOutputs<T> soa_outputs() const noexcept {
+    return {{f_[0], f_[1], f_[2]}, {t_[0], t_[1], t_[2]}};
   }
 
 private:
@@ -327,7 +343,7 @@ struct lanes_arch<simd_lanes<Arch, G>> {
 };
 
 /// Whether pass 1 (and the geometry and history of pass 1b) runs as the AVX-512 listing
-/// (detail/avx512_listing.hpp): batch lanes of an AVX-512 architecture in a translation unit
+/// (detail/avx512_passes.hpp): batch lanes of an AVX-512 architecture in a translation unit
 /// compiled for it, over particles with unit-stride arrays.
 template <class Lanes, class T, class Access>
 inline constexpr bool vector_listing = [] {
@@ -560,9 +576,17 @@ PEENDEM_PAIR_INLINE void fill_motion_lanes(const Access& particles, Buf& buf, st
 ///  2. the law on the listed pairs, W at a time from aligned loads, every lane a contact,
 ///     handing each block's results to `emit(first, second, pair, count, out)` (pair =
 ///     positions in the candidate list); the contacts' history written back after the chunk.
+/// One past the largest particle index in the list (0 for an empty list).
+inline std::size_t index_bound(const PairList& pairs) noexcept {
+  std::uint32_t top = 0;
+  for (std::size_t k = 0; k < pairs.size; ++k)
+    top = std::max(top, std::max(pairs.first_at(k), pairs.second_at(k)));
+  return pairs.size > 0 ? std::size_t(top) + 1 : 0;
+}
+
 template <class Lanes, class Law, class T, class Access, class H, class Emit>
 void pair_loop(const Law& law, const ContactCoefficients<T>& coefficients, const Access& particles,
-               const PairList& pairs, H* history, T dt, Emit&& emit) {
+               const PairList& pairs, H* history, T dt, Emit&& emit, std::size_t bound = 0) {
   using S = typename lane_type<Lanes, T>::type;
   constexpr std::size_t W = lane_io<S>::width;
   constexpr gather_mode Gather = Lanes::gather;
@@ -588,11 +612,8 @@ void pair_loop(const Law& law, const ContactCoefficients<T>& coefficients, const
 #if PEENDEM_AVX512_LISTING
   if constexpr (vectorised && std::is_same_v<T, double>)
     if (listing && pairs.size > 0) {
-      std::uint32_t top = 0;
-      for (std::size_t k = 0; k < pairs.size; ++k)
-        top = std::max(top, std::max(pairs.first[k], pairs.second[k]));
       const SoaArrays<T> a = particles.soa();
-      packed = pack_xyzr(a.position, a.radius, std::size_t(top) + 1);
+      packed = pack_xyzr(a.position, a.radius, bound > 0 ? bound : index_bound(pairs));
     }
 #endif
   T* history_slot[HS > 0 ? HS : 1] = {};
@@ -782,13 +803,32 @@ void add_pair_forces(const Law& law, const ContactCoefficients<T>& coefficients,
   auto&& p = detail::access_of(particles);
   static_assert(std::is_same_v<typename std::remove_cvref_t<decltype(p)>::scalar_type, T>,
                 "the particles' scalar_type must be the coefficients' T");
-  detail::DirectAccumulator<std::remove_cvref_t<decltype(p)>> acc{p};
+  using Access = std::remove_cvref_t<decltype(p)>;
+  constexpr bool tangential = detail::law_needs<Law>::tangential;
+#if PEENDEM_AVX512_LISTING
+  // The AVX-512 loop over unit-stride arrays sums per particle in rows (PackedAccumulator).
+  if constexpr (detail::vector_listing<Lanes, T, Access> && std::is_same_v<T, double> &&
+                HasSoaOutputs<Access>)
+    if (pairs.stride == 1) {
+      const std::size_t bound = detail::index_bound(pairs);
+      detail::PackedAccumulator rows(bound);
+      detail::pair_loop<Lanes>(
+          law, coefficients, p, pairs, &history, dt,
+          [&](const std::uint32_t* first, const std::uint32_t* second, const std::uint32_t*,
+              std::size_t count, const auto& out) { rows.add<tangential>(first, second, count, out); },
+          bound);
+      const SoaOutputs<T> o = p.soa_outputs();
+      rows.flush<tangential>(o.force, o.torque);
+      return;
+    }
+#endif
+  detail::DirectAccumulator<Access> acc{p};
   detail::pair_loop<Lanes>(law, coefficients, p, pairs, &history, dt,
                            [&](const std::uint32_t* first, const std::uint32_t* second,
                                const std::uint32_t*, std::size_t count, const auto& out) {
                              for (std::size_t l = 0; l < count; ++l) {
                                const Vec3<T> f{out.force[0][l], out.force[1][l], out.force[2][l]};
-                               if constexpr (detail::law_needs<Law>::tangential)
+                               if constexpr (tangential)
                                  acc.add(first[l], second[l], f,
                                          {out.torque_i[0][l], out.torque_i[1][l], out.torque_i[2][l]},
                                          {out.torque_j[0][l], out.torque_j[1][l], out.torque_j[2][l]});

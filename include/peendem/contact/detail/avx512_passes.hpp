@@ -1,4 +1,4 @@
-// peendem/contact/detail/avx512_listing.hpp: pass 1 of the pair loop (contact/pair_loop.hpp)
+// peendem/contact/detail/avx512_passes.hpp: the data-movement passes of the pair loop
 // in AVX-512 for unit-stride particle arrays: the contact test of a whole batch of candidates
 // at once, and the compaction of the candidates in contact into the chunk's lane buffers with
 // the architecture's compress instructions. It fills what the scalar passes 1 and 1b fill for
@@ -25,6 +25,14 @@
 #define PEENDEM_AVX512_LISTING 1
 #else
 #define PEENDEM_AVX512_LISTING 0
+#endif
+
+// GCC 12 flags the intentionally undefined operands of its own _mm512_setzero_pd and friends
+// as uninitialised when they are inlined; the warning is spurious.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #endif
 
 namespace peendem::detail {
@@ -232,6 +240,105 @@ template <int HS, class Buf>
   return listed;
 }
 
+/// The 8 x 8 transpose of eight batches of 8 doubles (rows become columns), 24 shuffles.
+[[gnu::always_inline]] inline void transpose8(__m512d (&a)[8]) noexcept {
+  __m512d t[8];
+  for (int k = 0; k < 4; ++k) {  // pairs of lanes: t[2k] = (a[2k]_0 a[2k+1]_0 a[2k]_2 ...)
+    t[2 * k] = _mm512_unpacklo_pd(a[2 * k], a[2 * k + 1]);
+    t[2 * k + 1] = _mm512_unpackhi_pd(a[2 * k], a[2 * k + 1]);
+  }
+  __m512d u[8];
+  for (int k = 0; k < 2; ++k)  // 128-bit blocks 0, 2 of rows 4k.. with those of 4k+2..
+    for (int h = 0; h < 2; ++h) {
+      u[4 * k + h] = _mm512_shuffle_f64x2(t[4 * k + h], t[4 * k + 2 + h], 0x88);
+      u[4 * k + 2 + h] = _mm512_shuffle_f64x2(t[4 * k + h], t[4 * k + 2 + h], 0xDD);
+    }
+  // u[0] = rows 0-3 lane pairs (0,1)(4,5)... ; final: 256-bit halves
+  a[0] = _mm512_shuffle_f64x2(u[0], u[4], 0x88), a[4] = _mm512_shuffle_f64x2(u[0], u[4], 0xDD);
+  a[1] = _mm512_shuffle_f64x2(u[1], u[5], 0x88), a[5] = _mm512_shuffle_f64x2(u[1], u[5], 0xDD);
+  a[2] = _mm512_shuffle_f64x2(u[2], u[6], 0x88), a[6] = _mm512_shuffle_f64x2(u[2], u[6], 0xDD);
+  a[3] = _mm512_shuffle_f64x2(u[3], u[7], 0x88), a[7] = _mm512_shuffle_f64x2(u[3], u[7], 0xDD);
+}
+
+/// Forces and torques of a pass summed per particle in rows of 8 doubles (F_x F_y F_z T_x T_y
+/// T_z 0 0): one 512-bit read-modify-write per particle and pair instead of six scalar ones,
+/// and added to the particles' unit-stride arrays at the end (flush). Each particle's row sums
+/// its pairs in pair order, then the sum is added to the particle (not the partial sums one by
+/// one: the same sums to rounding, and the same on every run). The rows live in a buffer of the
+/// calling thread that only grows and is left zero by each flush.
+class PackedAccumulator {
+public:
+  explicit PackedAccumulator(std::size_t particles) : n_(particles) {
+    if (rows().size() < 8 * n_) rows().resize(8 * n_, 0.0);
+    data_ = rows().data();
+  }
+
+  /// Adds the W = 8 lanes of a block (count of them in contact): force on i, -force on j,
+  /// torques on i and j (torque arrays ignored when Torques is false).
+  template <bool Torques, class Out>
+  [[gnu::always_inline]] void add(const std::uint32_t* first, const std::uint32_t* second,
+                                  std::size_t count, const Out& out) noexcept {
+    const __m512d zero = _mm512_setzero_pd();
+    __m512d ri[8], rj[8];
+    for (int c = 0; c < 3; ++c) {
+      ri[c] = _mm512_load_pd(out.force[c]);
+      rj[c] = _mm512_sub_pd(zero, ri[c]);
+      ri[3 + c] = Torques ? _mm512_load_pd(out.torque_i[c]) : zero;
+      rj[3 + c] = Torques ? _mm512_load_pd(out.torque_j[c]) : zero;
+    }
+    ri[6] = ri[7] = rj[6] = rj[7] = zero;
+    transpose8(ri);
+    transpose8(rj);
+    for (std::size_t l = 0; l < count; ++l) {
+      double* a = data_ + 8 * std::size_t(first[l]);
+      _mm512_store_pd(a, _mm512_add_pd(_mm512_load_pd(a), ri[l]));
+      double* b = data_ + 8 * std::size_t(second[l]);
+      _mm512_store_pd(b, _mm512_add_pd(_mm512_load_pd(b), rj[l]));
+    }
+  }
+
+  /// Adds the rows to the particles' arrays (force, and torque when Torques) and zeroes them.
+  template <bool Torques>
+  void flush(double* const (&force)[3], double* const (&torque)[3]) noexcept {
+    const __m512d zero = _mm512_setzero_pd();
+    std::size_t p = 0;
+    for (; p + 8 <= n_; p += 8) {
+      __m512d r[8];
+      for (int l = 0; l < 8; ++l) {
+        r[l] = _mm512_load_pd(data_ + 8 * (p + l));
+        _mm512_store_pd(data_ + 8 * (p + l), zero);
+      }
+      transpose8(r);
+      for (int c = 0; c < 3; ++c) {
+        _mm512_storeu_pd(force[c] + p, _mm512_add_pd(_mm512_loadu_pd(force[c] + p), r[c]));
+        if constexpr (Torques)
+          _mm512_storeu_pd(torque[c] + p,
+                           _mm512_add_pd(_mm512_loadu_pd(torque[c] + p), r[3 + c]));
+      }
+    }
+    for (; p < n_; ++p) {
+      double* a = data_ + 8 * p;
+      for (int c = 0; c < 3; ++c) {
+        force[c][p] += a[c];
+        if constexpr (Torques) torque[c][p] += a[3 + c];
+      }
+      _mm512_store_pd(a, zero);
+    }
+  }
+
+private:
+  static aligned_vector<double>& rows() {
+    thread_local aligned_vector<double> r;
+    return r;
+  }
+  std::size_t n_;
+  double* data_;
+};
+
 #endif  // PEENDEM_AVX512_LISTING
 
 }  // namespace peendem::detail
+
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
