@@ -609,11 +609,17 @@ void pair_loop(const Law& law, const ContactCoefficients<T>& coefficients, const
   constexpr bool vectorised = vector_listing<Lanes, T, Access>;
   [[maybe_unused]] const bool listing = vectorised && pairs.stride == 1;
   [[maybe_unused]] const T* packed = nullptr;
+  [[maybe_unused]] const T* packed_motion = nullptr;  // (double: velocities and spins in rows)
 #if PEENDEM_AVX512_LISTING
   if constexpr (vectorised && std::is_same_v<T, double>)
     if (listing && pairs.size > 0) {
       const SoaArrays<T> a = particles.soa();
-      packed = pack_xyzr(a.position, a.radius, bound > 0 ? bound : index_bound(pairs));
+      const std::size_t n = bound > 0 ? bound : index_bound(pairs);
+      packed = pack_xyzr(a.position, a.radius, n);
+      if constexpr (need::tangential)
+        packed_motion = pack_motion<true>(a.velocity, a.angular_velocity, n);
+      else if constexpr (need::velocity)
+        packed_motion = pack_motion<false>(a.velocity, a.angular_velocity, n);
     }
 #endif
   T* history_slot[HS > 0 ? HS : 1] = {};
@@ -627,13 +633,14 @@ void pair_loop(const Law& law, const ContactCoefficients<T>& coefficients, const
     if constexpr (vectorised) {
       if (listing) {
         const SoaArrays<T> a = particles.soa();
-        if constexpr (std::is_same_v<T, double>)
+        if constexpr (std::is_same_v<T, double>) {  // motion from the rows in pass 2
           listed = list_contacts_packed<HS>(packed, pairs.first, pairs.second, k0, m, buf,
                                             history_slot);
-        else
+        } else {
           listed = list_contacts_avx512<HS>(a.position, a.radius, pairs.first, pairs.second, k0,
                                             m, buf, history_slot);
-        fill_motion_lanes<need, hardware>(particles, buf, listed);
+          fill_motion_lanes<need, hardware>(particles, buf, listed);
+        }
       }
     }
 #endif
@@ -684,6 +691,17 @@ void pair_loop(const Law& law, const ContactCoefficients<T>& coefficients, const
       auto lanes = load_relative<S, need>(buf, b);
       if constexpr (hardware)
         gather_motion<S, need>(particles.soa(), buf.first + b, buf.second + b, lanes);
+#if PEENDEM_AVX512_LISTING
+      if constexpr (vectorised && std::is_same_v<T, double> && (need::velocity || need::tangential))
+        if (listing) {
+          __m512d vi[3], wi[3], vj[3], wj[3];
+          load_motion8<need::tangential>(packed_motion, buf.first + b, vi, wi);
+          load_motion8<need::tangential>(packed_motion, buf.second + b, vj, wj);
+          lanes.dv = {S(vi[0]) - S(vj[0]), S(vi[1]) - S(vj[1]), S(vi[2]) - S(vj[2])};
+          if constexpr (need::tangential)
+            lanes.wi = {S(wi[0]), S(wi[1]), S(wi[2])}, lanes.wj = {S(wj[0]), S(wj[1]), S(wj[2])};
+        }
+#endif
       typename Law::template History<S> h{};
       if constexpr (HS > 0) {
         S s[HS];

@@ -240,6 +240,23 @@ template <int HS, class Buf>
   return listed;
 }
 
+/// Velocities (and, with Spin, angular velocities) of particles 0 .. n - 1 packed per particle:
+/// v_x v_y v_z 0 (32 bytes), or v_x v_y v_z w_x w_y w_z 0 0 (64 bytes). Buffer as pack_xyzr's.
+template <bool Spin>
+const double* pack_motion(const double* const (&v)[3], const double* const (&w)[3],
+                          std::size_t n) {
+  constexpr std::size_t row = Spin ? 8 : 4;
+  thread_local aligned_vector<double> packed;
+  if (packed.size() < row * n) packed.resize(row * n, 0.0);
+  double* out = packed.data();
+  for (std::size_t i = 0; i < n; ++i) {
+    double* r = out + row * i;
+    r[0] = v[0][i], r[1] = v[1][i], r[2] = v[2][i];
+    if constexpr (Spin) r[3] = w[0][i], r[4] = w[1][i], r[5] = w[2][i];
+  }
+  return out;
+}
+
 /// The 8 x 8 transpose of eight batches of 8 doubles (rows become columns), 24 shuffles.
 [[gnu::always_inline]] inline void transpose8(__m512d (&a)[8]) noexcept {
   __m512d t[8];
@@ -258,6 +275,21 @@ template <int HS, class Buf>
   a[1] = _mm512_shuffle_f64x2(u[1], u[5], 0x88), a[5] = _mm512_shuffle_f64x2(u[1], u[5], 0xDD);
   a[2] = _mm512_shuffle_f64x2(u[2], u[6], 0x88), a[6] = _mm512_shuffle_f64x2(u[2], u[6], 0xDD);
   a[3] = _mm512_shuffle_f64x2(u[3], u[7], 0x88), a[7] = _mm512_shuffle_f64x2(u[3], u[7], 0xDD);
+}
+
+/// Velocities (and spins) of the particles idx[0..7] from pack_motion's rows, lane l = idx[l].
+template <bool Spin>
+[[gnu::always_inline]] inline void load_motion8(const double* packed, const std::uint32_t* idx,
+                                                __m512d (&v)[3], __m512d (&w)[3]) noexcept {
+  if constexpr (Spin) {
+    __m512d r[8];
+    for (int l = 0; l < 8; ++l) r[l] = _mm512_load_pd(packed + 8 * std::size_t(idx[l]));
+    transpose8(r);
+    for (int c = 0; c < 3; ++c) v[c] = r[c], w[c] = r[3 + c];
+  } else {
+    __m512d unused;
+    load_xyzr8(packed, idx, v[0], v[1], v[2], unused);
+  }
 }
 
 /// Forces and torques of a pass summed per particle in rows of 8 doubles (F_x F_y F_z T_x T_y
