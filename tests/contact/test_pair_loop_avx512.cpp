@@ -102,3 +102,42 @@ TEST_CASE("an {i, j} record list (stride 2) gives the unit-stride list's forces"
   REQUIRE(scale > 0);
   CHECK(diff <= 256 * eps<double>() * scale);
 }
+
+TEST_CASE("beyond packed_rows_limit particles: the vector listing with scalar motion loads and "
+          "direct sums gives the scalar loop's forces") {
+  using Law = HertzMindlinTsuji;
+  const Law law{};
+  const auto c = steel_coefficients<Law, double>();
+  auto batch = random_scene<double>(240, 11u, 4.0e-3);
+  // Far particles up to one past the limit; the last one touches particle 0, so the pair list
+  // reaches beyond the limit and the AVX-512 loop leaves the per-particle rows out.
+  const std::size_t last = detail::packed_rows_limit;
+  for (std::size_t p = batch.store.size(); p <= last; ++p) {
+    ParticleInit<double> init;
+    init.radius = 0.5e-3, init.mass = 4e-6;
+    init.position = {1.0 + 1e-2 * double(p % 1000), 1.0 + 1e-2 * double(p / 1000), 1.0};
+    batch.store.add(init);
+  }
+  {
+    ParticleInit<double> touching;
+    touching.radius = 0.5e-3, touching.mass = 4e-6;
+    touching.position = batch.store.position[0] + Eigen::Vector3d(0.9e-3, 0, 0);
+    touching.velocity = {-0.3, 0.1, 0.0};
+    touching.angular_velocity = {10.0, -20.0, 5.0};
+    batch.store.remove_at(last);
+    batch.store.add(touching);
+  }
+  REQUIRE(batch.store.size() == last + 1);
+  batch.first.push_back(0), batch.second.push_back(std::uint32_t(last));
+  auto scalar = batch;
+  pair_history_t<Law, double> hb(batch.first.size()), hs(batch.first.size());
+  REQUIRE(detail::index_bound(batch.pairs()) > detail::packed_rows_limit);
+  for (int call = 0; call < 2; ++call) {
+    add_pair_forces(law, c, batch.store, batch.pairs(), hb, 1e-8);
+    add_pair_forces<scalar_lanes>(law, c, scalar.store, scalar.pairs(), hs, 1e-8);
+  }
+  const auto [diff, scale] = difference(batch.store, scalar.store);
+  REQUIRE(scale > 0);
+  CHECK(diff <= 256 * eps<double>() * scale);
+  CHECK(batch.store.force[last].norm() > 0);  // the far pair is in contact
+}

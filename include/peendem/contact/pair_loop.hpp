@@ -576,6 +576,11 @@ PEENDEM_PAIR_INLINE void fill_motion_lanes(const Access& particles, Buf& buf, st
 ///  2. the law on the listed pairs, W at a time from aligned loads, every lane a contact,
 ///     handing each block's results to `emit(first, second, pair, count, out)` (pair =
 ///     positions in the candidate list); the contacts' history written back after the chunk.
+/// Up to this many particles the AVX-512 loop keeps velocities, spins and force sums in
+/// per-particle rows (detail/avx512_passes.hpp); beyond, the rows outgrow the caches and the
+/// extra passes over them cost more than they save (measured at 1e6 particles).
+inline constexpr std::size_t packed_rows_limit = std::size_t(1) << 17;
+
 /// One past the largest particle index in the list (0 for an empty list).
 inline std::size_t index_bound(const PairList& pairs) noexcept {
   std::uint32_t top = 0;
@@ -616,10 +621,12 @@ void pair_loop(const Law& law, const ContactCoefficients<T>& coefficients, const
       const SoaArrays<T> a = particles.soa();
       const std::size_t n = bound > 0 ? bound : index_bound(pairs);
       packed = pack_xyzr(a.position, a.radius, n);
-      if constexpr (need::tangential)
-        packed_motion = pack_motion<true>(a.velocity, a.angular_velocity, n);
-      else if constexpr (need::velocity)
-        packed_motion = pack_motion<false>(a.velocity, a.angular_velocity, n);
+      if (n <= packed_rows_limit) {
+        if constexpr (need::tangential)
+          packed_motion = pack_motion<true>(a.velocity, a.angular_velocity, n);
+        else if constexpr (need::velocity)
+          packed_motion = pack_motion<false>(a.velocity, a.angular_velocity, n);
+      }
     }
 #endif
   T* history_slot[HS > 0 ? HS : 1] = {};
@@ -633,9 +640,10 @@ void pair_loop(const Law& law, const ContactCoefficients<T>& coefficients, const
     if constexpr (vectorised) {
       if (listing) {
         const SoaArrays<T> a = particles.soa();
-        if constexpr (std::is_same_v<T, double>) {  // motion from the rows in pass 2
+        if constexpr (std::is_same_v<T, double>) {  // motion from the rows in pass 2, if any
           listed = list_contacts_packed<HS>(packed, pairs.first, pairs.second, k0, m, buf,
                                             history_slot);
+          if (!packed_motion) fill_motion_lanes<need, hardware>(particles, buf, listed);
         } else {
           listed = list_contacts_avx512<HS>(a.position, a.radius, pairs.first, pairs.second, k0,
                                             m, buf, history_slot);
@@ -693,7 +701,7 @@ void pair_loop(const Law& law, const ContactCoefficients<T>& coefficients, const
         gather_motion<S, need>(particles.soa(), buf.first + b, buf.second + b, lanes);
 #if PEENDEM_AVX512_LISTING
       if constexpr (vectorised && std::is_same_v<T, double> && (need::velocity || need::tangential))
-        if (listing) {
+        if (packed_motion) {
           __m512d vi[3], wi[3], vj[3], wj[3];
           load_motion8<need::tangential>(packed_motion, buf.first + b, vi, wi);
           load_motion8<need::tangential>(packed_motion, buf.second + b, vj, wj);
@@ -823,12 +831,14 @@ void add_pair_forces(const Law& law, const ContactCoefficients<T>& coefficients,
                 "the particles' scalar_type must be the coefficients' T");
   using Access = std::remove_cvref_t<decltype(p)>;
   constexpr bool tangential = detail::law_needs<Law>::tangential;
+  std::size_t bound = 0;  // particles the list reaches (0: not needed)
 #if PEENDEM_AVX512_LISTING
   // The AVX-512 loop over unit-stride arrays sums per particle in rows (PackedAccumulator).
+  if constexpr (detail::vector_listing<Lanes, T, Access> && std::is_same_v<T, double>)
+    bound = detail::index_bound(pairs);
   if constexpr (detail::vector_listing<Lanes, T, Access> && std::is_same_v<T, double> &&
                 HasSoaOutputs<Access>)
-    if (pairs.stride == 1) {
-      const std::size_t bound = detail::index_bound(pairs);
+    if (pairs.stride == 1 && bound <= detail::packed_rows_limit) {
       detail::PackedAccumulator rows(bound);
       detail::pair_loop<Lanes>(
           law, coefficients, p, pairs, &history, dt,
@@ -853,7 +863,7 @@ void add_pair_forces(const Law& law, const ContactCoefficients<T>& coefficients,
                                else
                                  acc.add(first[l], second[l], f);
                              }
-                           });
+                           }, bound);
   acc.flush();
 }
 
