@@ -64,7 +64,8 @@ int main(int argc, char** argv) {
   using peendem_bench::positional;
   const auto shots = std::size_t(positional(argc, argv, 1, 10000, 1, 1e8, "shots", usage));
   const int repeats = int(positional(argc, argv, 2, 1, 1, 1000, "repeats", usage));
-  const double skin = positional(argc, argv, 3, 0.25 * 0.29e-3, 0, 0.01, "skin_m", usage);  // m
+  // m; default one shot diameter, as shot_peening
+  const double skin = positional(argc, argv, 3, 0.58e-3, 0, 0.01, "skin_m", usage);
   std::printf("# paper scene, %zu shots, dt = 0.2 T_R, HashedCellList skin %g m, one core; "
               "CPU time (rates per CPU second) = median of %d runs\n", shots, skin, repeats);
   std::printf("%-6s %-12s %8s %8s %12s %10s %9s %8s %8s %9s %8s %8s %8s\n", "angle", "contacts",

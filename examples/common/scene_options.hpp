@@ -390,7 +390,9 @@ struct ChosenRestitution {
 template <class F>
 decltype(auto) with_scene_policies(const Config& c, const Scene& scene, F&& f) {
   using namespace peendem;
-  const double skin = 0.25 * scene.shot_radius;
+  // One shot diameter: the pair list is rebuilt about every 50 fixed steps at 100 m/s instead of
+  // every 6 (a quarter radius), and the pairs found are the same (README "Full scene").
+  const double skin = 2.0 * scene.shot_radius;
   ChosenRestitution restitution{HardeningCurve<double>{}};
   if (c.restitution == "fixed") restitution.model = FixedRestitution<double>(c.cor);
   if (c.restitution == "table") restitution.model = ImpactCountTable<double>{};
