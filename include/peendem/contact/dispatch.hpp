@@ -36,7 +36,8 @@ namespace peendem {
 using arch_sse2 = xsimd::sse2;
 using arch_sse4_2 = xsimd::sse4_2;
 using arch_avx2 = xsimd::fma3<xsimd::avx2>;  ///< -mavx2 -mfma
-using arch_avx512 = xsimd::avx512bw;         ///< -mavx512f -mavx512cd -mavx512dq -mavx512bw -mavx512vl
+/// -mavx512f -mavx512cd -mavx512dq -mavx512bw -mavx512vl
+using arch_avx512 = xsimd::avx512bw;
 
 #ifdef PEENDEM_DISPATCH_ARCH_LIST
 /// The architectures peendem_add_dispatched_kernels compiled, best first.

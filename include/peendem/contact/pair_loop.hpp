@@ -653,31 +653,31 @@ void pair_loop(const Law& law, const ContactCoefficients<T>& coefficients, const
     }
 #endif
     if (!listing) {
-    // Pass 1: contact test, then the branch-free list of the contacts.
-    for (std::size_t l = 0; l < m; ++l) {
-      opaque(l);
-      const std::size_t i = pairs.first_at(k0 + l), j = pairs.second_at(k0 + l);
-      const T measure =
-          pair_contact_measure(particles.position(i) - particles.position(j),
-                               T(particles.radius(i)), T(particles.radius(j)));
-      touching[l] = measure > T(0);
-    }
-    for (std::size_t l = 0; l < m; ++l) {
-      sel[listed] = std::uint32_t(l);
-      listed += touching[l];
-    }
-    // Pass 1b: lane buffers of the listed contacts.
-    for (std::size_t l = 0; l < listed; ++l) {
-      opaque(l);
-      const std::size_t k = k0 + sel[l];
-      const std::uint32_t i = pairs.first_at(k), j = pairs.second_at(k);
-      buf.first[l] = i, buf.second[l] = j, buf.pair[l] = std::uint32_t(k);
-      const Vec3<T> d = particles.position(i) - particles.position(j);
-      buf.d[0][l] = d.x, buf.d[1][l] = d.y, buf.d[2][l] = d.z;
-      buf.ri[l] = particles.radius(i), buf.rj[l] = particles.radius(j);
-      for (int q = 0; q < HS; ++q) buf.history[q][l] = history_slot[q][k];
-    }
-    fill_motion_lanes<need, hardware>(particles, buf, listed);
+      // Pass 1: contact test, then the branch-free list of the contacts.
+      for (std::size_t l = 0; l < m; ++l) {
+        opaque(l);
+        const std::size_t i = pairs.first_at(k0 + l), j = pairs.second_at(k0 + l);
+        const T measure =
+            pair_contact_measure(particles.position(i) - particles.position(j),
+                                 T(particles.radius(i)), T(particles.radius(j)));
+        touching[l] = measure > T(0);
+      }
+      for (std::size_t l = 0; l < m; ++l) {
+        sel[listed] = std::uint32_t(l);
+        listed += touching[l];
+      }
+      // Pass 1b: lane buffers of the listed contacts.
+      for (std::size_t l = 0; l < listed; ++l) {
+        opaque(l);
+        const std::size_t k = k0 + sel[l];
+        const std::uint32_t i = pairs.first_at(k), j = pairs.second_at(k);
+        buf.first[l] = i, buf.second[l] = j, buf.pair[l] = std::uint32_t(k);
+        const Vec3<T> d = particles.position(i) - particles.position(j);
+        buf.d[0][l] = d.x, buf.d[1][l] = d.y, buf.d[2][l] = d.z;
+        buf.ri[l] = particles.radius(i), buf.rj[l] = particles.radius(j);
+        for (int q = 0; q < HS; ++q) buf.history[q][l] = history_slot[q][k];
+      }
+      fill_motion_lanes<need, hardware>(particles, buf, listed);
     }
     // The chunk's history is reset (contiguous stores); pass 2 writes the contacts' back.
     if (!listing)  // (the vector listing resets the candidates not in contact itself)
@@ -843,7 +843,9 @@ void add_pair_forces(const Law& law, const ContactCoefficients<T>& coefficients,
       detail::pair_loop<Lanes>(
           law, coefficients, p, pairs, &history, dt,
           [&](const std::uint32_t* first, const std::uint32_t* second, const std::uint32_t*,
-              std::size_t count, const auto& out) { rows.add<tangential>(first, second, count, out); },
+              std::size_t count, const auto& out) {
+            rows.add<tangential>(first, second, count, out);
+          },
           bound);
       const SoaOutputs<T> o = p.soa_outputs();
       rows.flush<tangential>(o.force, o.torque);

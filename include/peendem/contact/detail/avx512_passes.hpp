@@ -1,17 +1,18 @@
 // peendem/contact/detail/avx512_passes.hpp: the data-movement passes of the pair loop
-// in AVX-512 for unit-stride particle arrays: the contact test of a whole batch of candidates
-// at once, and the compaction of the candidates in contact into the chunk's lane buffers with
-// the architecture's compress instructions. It fills what the scalar passes 1 and 1b fill for
-// the geometry (pair indices, relative position, radii) and the history, and decides exactly
-// as the scalar test (pair_contact_measure: the same fused roundings), so every path lists the
-// same contacts. xsimd 8.1 has neither compress nor a 32-bit-index gather for 64-bit lanes, so
-// this one pass is written in intrinsics; the physics stays in the law's single text.
-//
-// Candidates are tested 8 (double) or 16 (float) at a time, with the positions and radii of both
-// particles fetched by the hardware gather, the tail of a chunk masked. Each batch's contacts
-// are compressed into the low lanes and stored unaligned at the running count: up to a batch
-// width of lanes past the count are written and overwritten by the next batch (the buffers have
-// lane_pad spare lanes).
+// (contact/pair_loop.hpp) in AVX-512, for particles with unit-stride arrays. The physics stays in
+// the law's single text; these passes only move data, and xsimd 8.1 has neither compress nor a
+// 32-bit-index gather for 64-bit lanes, so they are written in intrinsics.
+//  - Listing: the contact test of a batch of candidates (8 double, 16 float) with the same fused
+//    roundings as the scalar test (pair_contact_measure), so every path lists the same contacts;
+//    the contacts' indices, relative positions, radii and history compressed into the chunk's
+//    lane buffers at the running count (up to a batch width of lanes past it are written and
+//    overwritten by the next batch: the buffers have lane_pad spare lanes), the others' history
+//    reset by masked stores. Double reads x, y, z, r from a packed per-particle copy (one 256-bit
+//    load and a transpose per particle, pack_xyzr); float gathers them from the arrays.
+//  - Motion (double): velocities and spins of a batch of listed contacts from per-particle rows
+//    (pack_motion, one load per particle and a transpose).
+//  - Sums (double): forces and torques summed per particle in 64-byte rows (PackedAccumulator).
+// The packed copies and rows live in buffers of the calling thread that only grow.
 #pragma once
 
 #include <cstddef>
@@ -60,13 +61,16 @@ struct avx512_ops<double> {
     return _mm256_maskz_loadu_epi32(m, p);
   }
   static index lane_numbers(std::uint32_t base) noexcept {
-    return _mm256_add_epi32(_mm256_set1_epi32(int(base)), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
+    return _mm256_add_epi32(_mm256_set1_epi32(int(base)),
+                            _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
   }
   static vec gather(mask m, index i, const double* p) noexcept {
     return _mm512_mask_i32gather_pd(_mm512_setzero_pd(), m, i, p, 8);
   }
   static vec load(mask m, const double* p) noexcept { return _mm512_maskz_loadu_pd(m, p); }
-  static void store_zero(double* p, mask m) noexcept { _mm512_mask_storeu_pd(p, m, _mm512_setzero_pd()); }
+  static void store_zero(double* p, mask m) noexcept {
+    _mm512_mask_storeu_pd(p, m, _mm512_setzero_pd());
+  }
   static vec sub(vec a, vec b) noexcept { return _mm512_sub_pd(a, b); }
   static vec add(vec a, vec b) noexcept { return _mm512_add_pd(a, b); }
   static vec mul(vec a, vec b) noexcept { return _mm512_mul_pd(a, b); }
@@ -98,13 +102,16 @@ struct avx512_ops<float> {
   }
   static index lane_numbers(std::uint32_t base) noexcept {
     return _mm512_add_epi32(_mm512_set1_epi32(int(base)),
-                            _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15));
+                            _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14,
+                                              15));
   }
   static vec gather(mask m, index i, const float* p) noexcept {
     return _mm512_mask_i32gather_ps(_mm512_setzero_ps(), m, i, p, 4);
   }
   static vec load(mask m, const float* p) noexcept { return _mm512_maskz_loadu_ps(m, p); }
-  static void store_zero(float* p, mask m) noexcept { _mm512_mask_storeu_ps(p, m, _mm512_setzero_ps()); }
+  static void store_zero(float* p, mask m) noexcept {
+    _mm512_mask_storeu_ps(p, m, _mm512_setzero_ps());
+  }
   static vec sub(vec a, vec b) noexcept { return _mm512_sub_ps(a, b); }
   static vec add(vec a, vec b) noexcept { return _mm512_add_ps(a, b); }
   static vec mul(vec a, vec b) noexcept { return _mm512_mul_ps(a, b); }
@@ -222,8 +229,11 @@ template <int HS, class Buf>
     // pair_contact_measure's roundings: fma(reach, reach, -fma(dz, dz, fma(dy, dy, dx dx)))
     const __m512d dd = _mm512_fmadd_pd(dz, dz, _mm512_fmadd_pd(dy, dy, _mm512_mul_pd(dx, dx)));
     const auto hit = op::positive(valid, _mm512_fmsub_pd(reach, reach, dd));
-    op::compress_store(buf.first + listed, hit, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(fi)));
-    op::compress_store(buf.second + listed, hit, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(si)));
+    const auto load8 = [](const std::uint32_t* p) {
+      return _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p));
+    };
+    op::compress_store(buf.first + listed, hit, load8(fi));
+    op::compress_store(buf.second + listed, hit, load8(si));
     op::compress_store(buf.pair + listed, hit, op::lane_numbers(std::uint32_t(k0 + l)));
     op::compress_store(buf.d[0] + listed, hit, dx);
     op::compress_store(buf.d[1] + listed, hit, dy);
