@@ -270,7 +270,7 @@ private:
     follow_resolved_contacts();
     if (emit_now) take_emitted(time_);
     enter_pending();
-    remove_outside();
+    remove_outside(store_);
     pairs_.update(store_);
     evaluate_forces();
     end_episodes();
@@ -511,28 +511,24 @@ private:
     }
   }
 
-  /// Removes the shots outside the domain, from the last index down (a removal moves the last
-  /// shot, already checked, into the hole). A vectorised count of the shots outside (the same
-  /// test as inside_domain, NaN outside) comes first: usually there are none.
-  void remove_outside() {
-    const std::size_t n = store_.size();
-    const T *x = store_.position.x(), *y = store_.position.y(), *z = store_.position.z();
-    const T lo0 = settings_.domain_lower[0], lo1 = settings_.domain_lower[1],
-            lo2 = settings_.domain_lower[2];
-    const T hi0 = settings_.domain_upper[0], hi1 = settings_.domain_upper[1],
-            hi2 = settings_.domain_upper[2];
+  /// Removes the shots of s (the particle store or the ballistic one) outside the domain, from
+  /// the last index down (a removal moves the last shot, already checked, into the hole). A
+  /// vectorised count of the shots outside comes first: usually there are none.
+  void remove_outside(ParticleStore<T>& s) {
+    const std::size_t n = s.size();
+    const DomainBounds domain = domain_bounds();
+    const T *x = s.position.x(), *y = s.position.y(), *z = s.position.z();
     std::uint32_t outside = 0;
-    for (std::size_t i = 0; i < n; ++i)
-      outside += !((x[i] >= lo0) & (x[i] <= hi0) & (y[i] >= lo1) & (y[i] <= hi1) &
-                   (z[i] >= lo2) & (z[i] <= hi2));
+    for (std::size_t i = 0; i < n; ++i) outside += !domain.contains(x[i], y[i], z[i]);
     if (outside == 0) return;
     for (std::size_t i = n; i-- > 0;) {
-      if (inside_domain(Vector3(store_.position[i]))) continue;
-      require_finite_state(store_, i);
-      energy_.removed += kinetic_energy_of(i);
+      if (domain.contains(x[i], y[i], z[i])) continue;
+      require_finite_state(s, i);
+      energy_.removed += kinetic_energy_of(s, i);
       ++shots_removed_;
-      resolved_.erase(store_.id(i));  // (a shot on a resolved contact is at the target)
-      store_.remove_at(i);  // an open contact of this shot ends at this step's evaluation
+      resolved_.erase(s.id(i));  // (a shot on a resolved contact is at the target; none flies)
+      s.remove_at(i);  // an open contact of this shot ends at this step's evaluation
+      x = s.position.x(), y = s.position.y(), z = s.position.z();
     }
   }
 
@@ -825,13 +821,7 @@ private:
       fine_step(false);
     }
     check_speed_cap(v_cap);
-    for (std::size_t i = ballistic_.size(); i-- > 0;) {
-      if (inside_domain(Vector3(ballistic_.position[i]))) continue;
-      require_finite_state(ballistic_, i);
-      energy_.removed += kinetic_energy_of(ballistic_, i);
-      ++shots_removed_;
-      ballistic_.remove_at(i);
-    }
+    remove_outside(ballistic_);
     particle_steps_ += std::uint64_t(substeps) * ballistic_.size();
     if (store_.empty()) std::apply([&](auto&... o) { (notify_step(o), ...); }, observers_);
   }
@@ -1151,11 +1141,19 @@ private:
                            ", velocity " + detail::format_vector(v));
   }
 
-  bool inside_domain(const Vector3& x) const noexcept {
-    bool inside = true;
-    for (int c = 0; c < 3; ++c)
-      inside = inside && x[c] >= settings_.domain_lower[c] && x[c] <= settings_.domain_upper[c];
-    return inside;
+  /// The domain's six bounds; contains() is the domain test (NaN is outside), with `&` rather
+  /// than `&&` so that a loop of it over the particle arrays vectorises.
+  struct DomainBounds {
+    T lo[3], hi[3];
+    bool contains(T x, T y, T z) const noexcept {
+      return (x >= lo[0]) & (x <= hi[0]) & (y >= lo[1]) & (y <= hi[1]) & (z >= lo[2]) &
+             (z <= hi[2]);
+    }
+  };
+  DomainBounds domain_bounds() const noexcept {
+    const auto& lo = settings_.domain_lower;
+    const auto& hi = settings_.domain_upper;
+    return {{lo[0], lo[1], lo[2]}, {hi[0], hi[1], hi[2]}};
   }
 
   struct SweepEntry {

@@ -57,15 +57,9 @@ struct avx512_ops<double> {
   static mask valid(std::size_t n) noexcept {
     return n >= width ? mask(0xFF) : mask((1u << n) - 1u);
   }
-  static index load_index(mask m, const std::uint32_t* p) noexcept {
-    return _mm256_maskz_loadu_epi32(m, p);
-  }
   static index lane_numbers(std::uint32_t base) noexcept {
     return _mm256_add_epi32(_mm256_set1_epi32(int(base)),
                             _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
-  }
-  static vec gather(mask m, index i, const double* p) noexcept {
-    return _mm512_mask_i32gather_pd(_mm512_setzero_pd(), m, i, p, 8);
   }
   static vec load(mask m, const double* p) noexcept { return _mm512_maskz_loadu_pd(m, p); }
   static void store_zero(double* p, mask m) noexcept {
@@ -129,54 +123,72 @@ struct avx512_ops<float> {
   static std::size_t count(mask m) noexcept { return std::size_t(__builtin_popcount(unsigned(m))); }
 };
 
+/// The part of the listing after the geometry, for one batch of candidates k .. k + width - 1
+/// (valid: those that exist; i, j: their particle indices; d, ri, rj: x_i - x_j and the radii):
+/// the contact test with pair_contact_measure's roundings, fma(reach, reach, -fma(dz, dz,
+/// fma(dy, dy, dx dx))), the contacts compressed into buf at `listed`, their history read and
+/// the others' reset (slots[q] + k). Returns the new count.
+template <int HS, class T, class Buf>
+[[gnu::always_inline]] inline std::size_t compress_contacts(
+    typename avx512_ops<T>::mask valid, typename avx512_ops<T>::index i,
+    typename avx512_ops<T>::index j, std::size_t k, const typename avx512_ops<T>::vec (&d)[3],
+    typename avx512_ops<T>::vec ri, typename avx512_ops<T>::vec rj, Buf& buf,
+    std::size_t listed, T* const* slots) noexcept {
+  using op = avx512_ops<T>;
+  using mask = typename op::mask;
+  const auto reach = op::add(ri, rj);
+  const auto dd = op::fmadd(d[2], d[2], op::fmadd(d[1], d[1], op::mul(d[0], d[0])));
+  const mask hit = op::positive(valid, op::fmsub(reach, reach, dd));
+  op::compress_store(buf.first + listed, hit, i);
+  op::compress_store(buf.second + listed, hit, j);
+  op::compress_store(buf.pair + listed, hit, op::lane_numbers(std::uint32_t(k)));
+  for (int c = 0; c < 3; ++c) op::compress_store(buf.d[c] + listed, hit, d[c]);
+  op::compress_store(buf.ri + listed, hit, ri);
+  op::compress_store(buf.rj + listed, hit, rj);
+  for (int q = 0; q < HS; ++q) {
+    T* slot = slots[q] + k;
+    op::compress_store(buf.history[q] + listed, hit, op::load(valid, slot));
+    op::store_zero(slot, mask(valid & ~hit));  // no contact: history reset
+  }
+  return listed + op::count(hit);
+}
+
 /// Lists the contacts among candidates k0 .. k0 + m - 1 (first/second: unit-stride index
 /// arrays) into buf's first, second, pair, d, ri, rj and, for HS > 0, history lanes (read from
-/// `slots[q] + k0`); returns how many. Positions and radii: unit-stride arrays x, y, z, r.
+/// `slots[q] + k0`); returns how many. Positions and radii gathered from the unit-stride arrays
+/// x, y, z, r (the float path; double reads the packed copy, list_contacts_packed).
 template <int HS, class T, class Buf>
 [[gnu::always_inline]] inline std::size_t list_contacts_avx512(
     const T* const (&x)[3], const T* r, const std::uint32_t* first, const std::uint32_t* second,
     std::size_t k0, std::size_t m, Buf& buf, T* const* slots) noexcept {
   using op = avx512_ops<T>;
-  using mask = typename op::mask;
-  constexpr std::size_t w = op::width;
   std::size_t listed = 0;
-  for (std::size_t l = 0; l < m; l += w) {
+  for (std::size_t l = 0; l < m; l += op::width) {
     const auto valid = op::valid(m - l);
     const auto i = op::load_index(valid, first + k0 + l);
     const auto j = op::load_index(valid, second + k0 + l);
-    const auto dx = op::sub(op::gather(valid, i, x[0]), op::gather(valid, j, x[0]));
-    const auto dy = op::sub(op::gather(valid, i, x[1]), op::gather(valid, j, x[1]));
-    const auto dz = op::sub(op::gather(valid, i, x[2]), op::gather(valid, j, x[2]));
-    const auto ri = op::gather(valid, i, r), rj = op::gather(valid, j, r);
-    const auto reach = op::add(ri, rj);
-    // pair_contact_measure's roundings: fma(reach, reach, -fma(dz, dz, fma(dy, dy, dx dx)))
-    const auto dd = op::fmadd(dz, dz, op::fmadd(dy, dy, op::mul(dx, dx)));
-    const auto hit = op::positive(valid, op::fmsub(reach, reach, dd));
-    op::compress_store(buf.first + listed, hit, i);
-    op::compress_store(buf.second + listed, hit, j);
-    op::compress_store(buf.pair + listed, hit, op::lane_numbers(std::uint32_t(k0 + l)));
-    op::compress_store(buf.d[0] + listed, hit, dx);
-    op::compress_store(buf.d[1] + listed, hit, dy);
-    op::compress_store(buf.d[2] + listed, hit, dz);
-    op::compress_store(buf.ri + listed, hit, ri);
-    op::compress_store(buf.rj + listed, hit, rj);
-    for (int q = 0; q < HS; ++q) {
-      T* slot = slots[q] + k0 + l;
-      op::compress_store(buf.history[q] + listed, hit, op::load(valid, slot));
-      op::store_zero(slot, mask(valid & ~hit));  // no contact: history reset
-    }
-    listed += op::count(hit);
+    typename op::vec d[3];
+    for (int c = 0; c < 3; ++c) d[c] = op::sub(op::gather(valid, i, x[c]), op::gather(valid, j, x[c]));
+    listed = compress_contacts<HS>(valid, i, j, k0 + l, d, op::gather(valid, i, r),
+                                   op::gather(valid, j, r), buf, listed, slots);
   }
   return listed;
 }
 
+/// A buffer of the calling thread, one per Tag, grown to at least n numbers (the new ones zero)
+/// and never shrunk.
+template <class Tag>
+double* thread_buffer(std::size_t n) {
+  thread_local aligned_vector<double> buffer;
+  if (buffer.size() < n) buffer.resize(n, 0.0);
+  return buffer.data();
+}
+
 /// Positions and radius of particles 0 .. n - 1 packed as x, y, z, r (32 bytes per particle),
-/// so one 256-bit load fetches what the contact test needs of a particle. Rebuilt per call into
-/// a buffer of the calling thread that only grows.
+/// so one 256-bit load fetches what the contact test needs of a particle. Rebuilt per call.
 inline const double* pack_xyzr(const double* const (&x)[3], const double* r, std::size_t n) {
-  thread_local aligned_vector<double> packed;
-  if (packed.size() < 4 * n) packed.resize(4 * n);
-  double* out = packed.data();
+  struct Tag;
+  double* out = thread_buffer<Tag>(4 * n);
   for (std::size_t i = 0; i < n; ++i) {
     out[4 * i] = x[0][i], out[4 * i + 1] = x[1][i], out[4 * i + 2] = x[2][i];
     out[4 * i + 3] = r[i];
@@ -207,9 +219,10 @@ template <int HS, class Buf>
 [[gnu::always_inline]] inline std::size_t list_contacts_packed(
     const double* packed, const std::uint32_t* first, const std::uint32_t* second,
     std::size_t k0, std::size_t m, Buf& buf, double* const* slots) noexcept {
-  using T = double;
   using op = avx512_ops<double>;
-  using mask = op::mask;
+  const auto load8 = [](const std::uint32_t* p) {
+    return _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p));
+  };
   std::size_t listed = 0;
   for (std::size_t l = 0; l < m; l += 8) {
     const auto valid = op::valid(m - l);
@@ -224,28 +237,9 @@ template <int HS, class Buf>
     __m512d xi, yi, zi, ri, xj, yj, zj, rj;
     load_xyzr8(packed, fi, xi, yi, zi, ri);
     load_xyzr8(packed, si, xj, yj, zj, rj);
-    const __m512d dx = _mm512_sub_pd(xi, xj), dy = _mm512_sub_pd(yi, yj);
-    const __m512d dz = _mm512_sub_pd(zi, zj), reach = _mm512_add_pd(ri, rj);
-    // pair_contact_measure's roundings: fma(reach, reach, -fma(dz, dz, fma(dy, dy, dx dx)))
-    const __m512d dd = _mm512_fmadd_pd(dz, dz, _mm512_fmadd_pd(dy, dy, _mm512_mul_pd(dx, dx)));
-    const auto hit = op::positive(valid, _mm512_fmsub_pd(reach, reach, dd));
-    const auto load8 = [](const std::uint32_t* p) {
-      return _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p));
-    };
-    op::compress_store(buf.first + listed, hit, load8(fi));
-    op::compress_store(buf.second + listed, hit, load8(si));
-    op::compress_store(buf.pair + listed, hit, op::lane_numbers(std::uint32_t(k0 + l)));
-    op::compress_store(buf.d[0] + listed, hit, dx);
-    op::compress_store(buf.d[1] + listed, hit, dy);
-    op::compress_store(buf.d[2] + listed, hit, dz);
-    op::compress_store(buf.ri + listed, hit, ri);
-    op::compress_store(buf.rj + listed, hit, rj);
-    for (int q = 0; q < HS; ++q) {
-      T* slot = slots[q] + k0 + l;
-      op::compress_store(buf.history[q] + listed, hit, op::load(valid, slot));
-      op::store_zero(slot, mask(valid & ~hit));  // no contact: history reset
-    }
-    listed += op::count(hit);
+    const __m512d d[3] = {_mm512_sub_pd(xi, xj), _mm512_sub_pd(yi, yj), _mm512_sub_pd(zi, zj)};
+    listed = compress_contacts<HS>(valid, load8(fi), load8(si), k0 + l, d, ri, rj, buf, listed,
+                                   slots);
   }
   return listed;
 }
@@ -256,9 +250,8 @@ template <bool Spin>
 const double* pack_motion(const double* const (&v)[3], const double* const (&w)[3],
                           std::size_t n) {
   constexpr std::size_t row = Spin ? 8 : 4;
-  thread_local aligned_vector<double> packed;
-  if (packed.size() < row * n) packed.resize(row * n, 0.0);
-  double* out = packed.data();
+  struct Tag;
+  double* out = thread_buffer<Tag>(row * n);
   for (std::size_t i = 0; i < n; ++i) {
     double* r = out + row * i;
     r[0] = v[0][i], r[1] = v[1][i], r[2] = v[2][i];
@@ -310,10 +303,8 @@ template <bool Spin>
 /// calling thread that only grows and is left zero by each flush.
 class PackedAccumulator {
 public:
-  explicit PackedAccumulator(std::size_t particles) : n_(particles) {
-    if (rows().size() < 8 * n_) rows().resize(8 * n_, 0.0);
-    data_ = rows().data();
-  }
+  explicit PackedAccumulator(std::size_t particles)
+      : n_(particles), data_(thread_buffer<PackedAccumulator>(8 * particles)) {}
 
   /// Adds the W = 8 lanes of a block (count of them in contact): force on i, -force on j,
   /// torques on i and j (torque arrays ignored when Torques is false).
@@ -369,10 +360,6 @@ public:
   }
 
 private:
-  static aligned_vector<double>& rows() {
-    thread_local aligned_vector<double> r;
-    return r;
-  }
   std::size_t n_;
   double* data_;
 };
