@@ -288,7 +288,7 @@ TEST_CASE_TEMPLATE("Verlet guarantee: no rebuild below skin/2, every contact sti
   CHECK_FALSE(list.update(store));
 }
 
-TEST_CASE("adding, removing or replacing particles and invalidate() trigger a rebuild") {
+TEST_CASE("adding, removing or replacing particles and invalidate() trigger a rebuild or repair") {
   std::mt19937_64 rng(9);
   ParticleStore<double> store;
   add_cloud(store, rng, 1000, -0.01, 0.02, 0.4e-3, 1e-3);
@@ -316,12 +316,144 @@ TEST_CASE("adding, removing or replacing particles and invalidate() trigger a re
   CHECK(list.needs_rebuild(store));
   CHECK(list.update(store));
   CHECK_FALSE(list.update(store));
-  CHECK(list.rebuild_count() == 5);
+  // The first build, 200 added (over the repair limit) and invalidate() rebuild; the removals
+  // and the replacement are repairs (nothing moved).
+  CHECK(list.rebuild_count() == 3);
+  CHECK(list.repair_count() == 2);
 
   while (!store.empty()) store.remove_at(0);
   CHECK(list.update(store));
   CHECK(list.pairs().empty());
   CHECK(list.row_offsets().size() == 1);
+}
+
+namespace {
+
+/// The pairs of the list whose particles touch now (distance below r_i + r_j, in T as the
+/// scene's force loop tests them), in list order.
+template <class T>
+std::vector<std::pair<std::uint32_t, std::uint32_t>> touching(const HashedCellList<T>& list,
+                                                              const ParticleStore<T>& s) {
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> out;
+  const auto pairs = list.pairs();
+  for (std::size_t k = 0; k < pairs.size(); ++k) {
+    const std::uint32_t i = pairs.first(k), j = pairs.second(k);
+    const V3<T> d = s.position[i] - s.position[j];
+    const T reach = s.radius(i) + s.radius(j);
+    if (d.squaredNorm() < reach * reach) out.emplace_back(i, j);
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE_TEMPLATE("a stream-like particle set: repairs keep every contact, in a rebuild's order",
+                   T, double, float) {
+  // A drifting cloud that gains and loses a few particles per step, as a nozzle's stream does;
+  // each step moves every particle by up to a tenth of the skin (a rebuild every few steps).
+  std::mt19937_64 rng(23);
+  const double skin = 2e-4;
+  ParticleStore<T> store;
+  add_cloud(store, rng, 400, -0.004, 0.008, 0.3e-3, 0.6e-3);
+  HashedCellList<T> list{T(skin)};
+  list.update(store);
+  const double most_step = 0.1 * skin / std::sqrt(3.0);  // per component
+  std::uniform_real_distribution<double> step(-most_step, most_step);
+  std::size_t changed_sets = 0;
+  for (int s = 0; s < 300; ++s) {
+    for (std::size_t i = 0; i < store.size(); ++i)
+      for (int a = 0; a < 3; ++a) store.position.component(a)[i] += T(step(rng));
+    const std::size_t removals = rng() % 3, additions = rng() % 3;
+    for (std::size_t r = 0; r < removals; ++r) store.remove_at(rng() % store.size());
+    add_cloud(store, rng, additions, -0.004, 0.008, 0.3e-3, 0.6e-3);
+    changed_sets += removals + additions > 0;
+    const auto old_keys = list.pair_keys();
+    const std::size_t repairs = list.repair_count();
+    list.update(store);
+
+    // Sorted i-major, each pair once; no pair beyond the cutoff plus the skin/2 each particle
+    // may have moved since its reference; every touching pair listed.
+    const auto pairs = list.pairs();
+    for (std::size_t k = 0; k < pairs.size(); ++k) {
+      REQUIRE(pairs.first(k) < pairs.second(k));
+      REQUIRE(pairs.second(k) < store.size());
+      if (k > 0)
+        REQUIRE(std::pair(pairs.first(k - 1), pairs.second(k - 1)) <
+                std::pair(pairs.first(k), pairs.second(k)));
+      CHECK(distance(store, pairs.first(k), pairs.second(k)) <
+            cutoff(store, pairs.first(k), pairs.second(k), 2 * skin) * (1 + ambiguity<T>));
+    }
+    HashedCellList<T> fresh{T(skin)};
+    fresh.update(store);
+    const auto touching_now = touching(fresh, store);
+    CHECK(touching(list, store) == touching_now);
+    std::size_t touching_brute = 0;
+    for (std::uint32_t i = 0; i < store.size(); ++i)
+      for (std::uint32_t j = i + 1; j < store.size(); ++j) {
+        const V3<T> d = store.position[i] - store.position[j];
+        const T reach = store.radius(i) + store.radius(j);
+        touching_brute += d.squaredNorm() < reach * reach;
+      }
+    CHECK(touching_now.size() == touching_brute);
+
+    // A repaired list still maps its pairs to the previous list by id.
+    if (list.repair_count() > repairs) {
+      std::map<PairKey, std::uint32_t> old_index;
+      for (std::uint32_t k = 0; k < old_keys.size(); ++k) old_index[old_keys[k]] = k;
+      const auto previous = list.previous_pair_index();
+      REQUIRE(previous.size() == pairs.size());
+      for (std::size_t k = 0; k < pairs.size(); ++k) {
+        const auto it = old_index.find(list.pair_key(k));
+        CHECK(previous[k] == (it == old_index.end() ? peendem::no_previous_pair : it->second));
+      }
+    }
+  }
+  // Most set changes were repaired; motion still forced rebuilds.
+  CHECK(list.repair_count() > changed_sets / 2);
+  CHECK(list.rebuild_count() > 10);
+  CHECK(list.rebuild_count() + list.repair_count() <= 301);
+}
+
+TEST_CASE("a repair falls back to a build: many new particles, a moved one, repairs off, NaN") {
+  std::mt19937_64 rng(29);
+  const double skin = 2e-4;
+  ParticleStore<double> store;
+  add_cloud(store, rng, 300, -0.004, 0.008, 0.3e-3, 0.6e-3);
+  HashedCellList<double> list(skin);
+  list.update(store);
+  REQUIRE(list.rebuild_count() == 1);
+
+  add_cloud(store, rng, HashedCellList<double>::repair_addition_limit + 1, -0.004, 0.008, 0.3e-3,
+            0.6e-3);
+  CHECK(list.update(store));
+  CHECK(list.rebuild_count() == 2);
+  CHECK(list.repair_count() == 0);
+
+  add_cloud(store, rng, HashedCellList<double>::repair_addition_limit, -0.004, 0.008, 0.3e-3,
+            0.6e-3);
+  CHECK(list.update(store));
+  CHECK(list.repair_count() == 1);
+  check_against_brute_force(list, store);  // nothing moved: exactly the cutoff's pairs
+
+  // One particle beyond skin/2 of its reference: the removal elsewhere cannot be repaired.
+  store.position.x()[5] += 0.6 * skin;
+  store.remove_at(17);
+  CHECK(list.update(store));
+  CHECK(list.rebuild_count() == 3);
+  CHECK(list.repair_count() == 1);
+
+  list.set_repairs_enabled(false);
+  CHECK_FALSE(list.repairs_enabled());
+  store.remove_at(0);
+  CHECK(list.update(store));
+  CHECK(list.rebuild_count() == 4);
+  list.set_repairs_enabled(true);
+
+  // A new particle at a non-finite position: the build reports it.
+  peendem::ParticleInit<double> p = sphere<double>(V3<double>(0, 0, 0), 0.4e-3);
+  store.add(p);
+  store.position.x()[store.size() - 1] = std::numeric_limits<double>::quiet_NaN();
+  CHECK_THROWS_AS(list.update(store), peendem::simulation_error);
 }
 
 TEST_CASE_TEMPLATE("a few particles (every pair tested, no cells): the cell search's list", T,

@@ -13,17 +13,26 @@
 //  4. each cell is searched against itself and its 13 "forward" neighbours (one of each pair of
 //     opposite offsets): 1 + 4 runs of consecutive keys, each followed by a cursor that only
 //     moves forward (no random look-ups), and each candidate pair is met exactly once;
-//  5. pairs, packed as one integer (first, second), are radix-sorted: the list is i-major and
-//     depends on the input only, not on the storage order of cells (deterministic).
+//  5. pairs, packed as one integer (first, second), are radix-sorted: the list is i-major and a
+//     build's list depends on the input only, not on the storage order of cells (deterministic).
 // Up to brute_force_limit (12) particles, a build skips the cells and tests every pair i < j
 // with the same criterion, giving the same i-major list (a multi-rate scene's few active shots
 // rebuild often).
 //
 // Verlet criterion (`update`): while no particle has moved more than skin/2 from where it was at
-// the last build, two particles now closer than r_i + r_j were closer than r_i + r_j + skin then,
-// so every contact is still in the list. `update` also rebuilds when the particle set changed:
-// ParticleStore never reuses an id, so an id array equal to the one at the last build means the
-// same particles at the same indices. Radii are fixed per id, so they need no check.
+// the last build (its reference position), two particles now closer than r_i + r_j were closer
+// than r_i + r_j + skin then, so every contact is still in the list. ParticleStore never reuses
+// an id, so an id array equal to the one at the last build means the same particles at the same
+// indices. Radii are fixed per id, so they need no check.
+//
+// Repair: when only the particle set changed (a stream's shot emitted or removed), `update`
+// repairs the list instead of rebuilding it, provided every remaining particle is still within
+// skin/2 of its reference and at most repair_addition_limit particles are new. Kept pairs are
+// renumbered by id; a new particle takes its current position as its reference and is tested
+// against every other particle's reference with the build's criterion, which is the criterion
+// the Verlet argument needs. The repaired list is sorted i-major like a built one, so the pairs
+// in contact appear in the same order as after a rebuild (a force loop over them sums in the
+// same order); only the candidates not in contact may differ.
 #pragma once
 
 #include <algorithm>
@@ -79,10 +88,11 @@ public:
     requested_cell_size_ = cell_size;
   }
 
-  /// Rebuilds if `needs_rebuild(store)`; returns whether it did.
+  /// Rebuilds if `needs_rebuild(store)`, or repairs the list when only the particle set changed
+  /// (see the header); returns whether the list changed.
   bool update(const ParticleStore<T>& store) {
     if (!needs_rebuild(store)) return false;
-    build(store);
+    if (!repair(store)) build(store);
     return true;
   }
 
@@ -335,20 +345,7 @@ public:
       }
     }
 
-    // i-major order: the packed (first, second) codes sort as integers.
-    detail::radix_sort(found_, spare_found_, nullptr, nullptr, pair_count, 2 * index_bits,
-                       histogram_);
-    first_.resize(pair_count);
-    second_.resize(pair_count);
-    row_start_.assign(n + 1, 0);
-    const std::uint64_t index_mask = (std::uint64_t(1) << index_bits) - 1;
-    for (std::size_t k = 0; k < pair_count; ++k) {
-      first_[k] = static_cast<std::uint32_t>(found_[k] >> index_bits);
-      second_[k] = static_cast<std::uint32_t>(found_[k] & index_mask);
-      ++row_start_[first_[k] + 1];
-    }
-    std::partial_sum(row_start_.begin(), row_start_.end(), row_start_.begin());
-
+    take_found_pairs(pair_count, index_bits, n);
     built_ = true;
     invalidated_ = false;
     ++rebuild_count_;
@@ -411,11 +408,120 @@ public:
   /// (the same list, in the same order; a multi-rate scene's few active shots rebuild often).
   static constexpr std::size_t brute_force_limit = 12;
 
+  /// A repair adds at most this many particles (each is tested against all the others).
+  static constexpr std::size_t repair_addition_limit = 16;
+  /// Repairs are on by default; off, every change of the particle set rebuilds the list.
+  void set_repairs_enabled(bool enabled) noexcept { allow_repair_ = enabled; }
+  [[nodiscard]] bool repairs_enabled() const noexcept { return allow_repair_; }
+
   [[nodiscard]] T skin() const noexcept { return skin_; }
+  /// Builds so far (a repair is not a build).
   [[nodiscard]] std::size_t rebuild_count() const noexcept { return rebuild_count_; }
+  /// Repairs so far (particle set changed, list kept; see the header).
+  [[nodiscard]] std::size_t repair_count() const noexcept { return repair_count_; }
   [[nodiscard]] const BuildStats& last_build() const noexcept { return stats_; }
 
 private:
+  /// Sorts the first `pair_count` packed codes of found_ i-major (they sort as integers) and
+  /// unpacks them into the list and its row offsets.
+  void take_found_pairs(std::size_t pair_count, int index_bits, std::size_t n) {
+    detail::radix_sort(found_, spare_found_, nullptr, nullptr, pair_count, 2 * index_bits,
+                       histogram_);
+    first_.resize(pair_count);
+    second_.resize(pair_count);
+    row_start_.assign(n + 1, 0);
+    const std::uint64_t index_mask = (std::uint64_t(1) << index_bits) - 1;
+    for (std::size_t k = 0; k < pair_count; ++k) {
+      first_[k] = static_cast<std::uint32_t>(found_[k] >> index_bits);
+      second_[k] = static_cast<std::uint32_t>(found_[k] & index_mask);
+      ++row_start_[first_[k] + 1];
+    }
+    std::partial_sum(row_start_.begin(), row_start_.end(), row_start_.begin());
+  }
+
+  /// The repair of the header: false (nothing changed) when the list must be rebuilt instead.
+  bool repair(const ParticleStore<T>& store) {
+    const std::size_t n = store.size(), m = ids_.size();
+    if (!built_ || invalidated_ || !allow_repair_) return false;
+    if (allow_all_pairs_ && n <= brute_force_limit) return false;  // a build is as cheap
+    if (n == m && std::equal(ids_.begin(), ids_.end(), store.id())) return false;  // moved
+    constexpr std::uint32_t none = std::numeric_limits<std::uint32_t>::max();
+    // Old index -> current index (none: removed) and back (none: new), by id; a removal moves
+    // one particle, so most particles keep their index and need no look-up.
+    const id_type* id = store.id();
+    new_index_.assign(m, none);
+    old_index_.assign(n, none);
+    for (std::size_t o = 0; o < m; ++o) {
+      const std::size_t c = o < n && id[o] == ids_[o] ? o : store.index_of(ids_[o]);
+      if (c < n) {
+        new_index_[o] = static_cast<std::uint32_t>(c);
+        old_index_[c] = static_cast<std::uint32_t>(o);
+      }
+    }
+    // References: kept for the particles that stay (each within skin/2 of its own), the current
+    // position for the new ones (finite, or the build reports it).
+    const T* x = store.position.x();
+    const T* y = store.position.y();
+    const T* z = store.position.z();
+    const T half_skin = skin_ / T(2), limit = half_skin * half_skin;
+    spare_ref_x_.resize(n);
+    spare_ref_y_.resize(n);
+    spare_ref_z_.resize(n);
+    added_.clear();
+    for (std::size_t c = 0; c < n; ++c) {
+      const std::uint32_t o = old_index_[c];
+      if (o == none) {
+        if (!(std::isfinite(x[c]) && std::isfinite(y[c]) && std::isfinite(z[c]))) return false;
+        if (added_.size() == repair_addition_limit) return false;
+        added_.push_back(static_cast<std::uint32_t>(c));
+        spare_ref_x_[c] = x[c], spare_ref_y_[c] = y[c], spare_ref_z_[c] = z[c];
+        continue;
+      }
+      const T dx = x[c] - ref_x_[o], dy = y[c] - ref_y_[o], dz = z[c] - ref_z_[o];
+      if (!(dx * dx + dy * dy + dz * dz <= limit)) return false;
+      spare_ref_x_[c] = ref_x_[o], spare_ref_y_[c] = ref_y_[o], spare_ref_z_[c] = ref_z_[o];
+    }
+
+    // Kept pairs renumbered, then each new particle against every other (a pair of new ones
+    // once), on the references.
+    const int index_bits = std::max(1, int(std::bit_width(n)));
+    const std::size_t kept_most = first_.size(), most = kept_most + added_.size() * n;
+    if (found_.size() < most) found_.resize(std::max(2 * found_.size(), most + 1024));
+    std::uint64_t* out = found_.data();
+    std::size_t count = 0;
+    for (std::size_t k = 0; k < kept_most; ++k) {
+      const std::uint64_t a = new_index_[first_[k]], b = new_index_[second_[k]];
+      out[count] = a < b ? a << index_bits | b : b << index_bits | a;
+      count += (a != none) & (b != none);
+    }
+    const T *rx = spare_ref_x_.data(), *ry = spare_ref_y_.data(), *rz = spare_ref_z_.data();
+    const T* radius = store.radius();
+    for (const std::uint32_t a : added_) {
+      const T xa = rx[a], ya = ry[a], za = rz[a], ra = radius[a] + skin_;
+      for (std::size_t q = 0; q < n; ++q) {
+        const T dx = xa - rx[q], dy = ya - ry[q], dz = za - rz[q], cutoff = ra + radius[q];
+        const std::uint64_t b = q;
+        out[count] = a < b ? std::uint64_t(a) << index_bits | b : b << index_bits | a;
+        // Every other particle, except a new one that comes earlier in added_ (met already).
+        const bool first_meeting = old_index_[q] != none || q > a;
+        count += first_meeting & (q != a) & (dx * dx + dy * dy + dz * dz < cutoff * cutoff);
+      }
+    }
+
+    // Keep the previous list for previous_pair_index(); take the new state.
+    first_.swap(previous_first_);
+    second_.swap(previous_second_);
+    ids_.swap(previous_ids_);
+    had_previous_ = true;
+    ids_.assign(id, id + n);
+    ref_x_.swap(spare_ref_x_);
+    ref_y_.swap(spare_ref_y_);
+    ref_z_.swap(spare_ref_z_);
+    take_found_pairs(count, index_bits, n);
+    ++repair_count_;
+    return true;
+  }
+
   void build_by_all_pairs(const ParticleStore<T>& store, double cell_size) {
     const std::size_t n = store.size();
     const T *x = store.position.x(), *y = store.position.y(), *z = store.position.z();
@@ -466,6 +572,7 @@ private:
   bool invalidated_ = false;
   bool had_previous_ = false;
   std::size_t rebuild_count_ = 0;
+  std::size_t repair_count_ = 0;
   BuildStats stats_;
 
   // State at the last build: reference positions and ids (for needs_rebuild) and the list.
@@ -477,6 +584,7 @@ private:
   int key_bit_budget_ = 64;  // lowered only by tests, to reach the cell-merging path
   bool allow_dense_ = true;  // cleared only by tests, to reach the sparse path
   bool allow_all_pairs_ = true;  // cleared only by tests, to reach the cell search for few
+  bool allow_repair_ = true;     // set_repairs_enabled
   friend struct detail::HashedCellListTestAccess;
 
   // Scratch kept between builds to avoid reallocation.
@@ -486,6 +594,8 @@ private:
   std::vector<std::uint32_t> dense_start_;
   std::vector<std::uint64_t> compressed_cell_[3];
   std::vector<T> sorted_x_, sorted_y_, sorted_z_, sorted_radius_;
+  std::vector<T> spare_ref_x_, spare_ref_y_, spare_ref_z_;
+  std::vector<std::uint32_t> new_index_, old_index_, added_;
 };
 
 }  // namespace peendem
