@@ -34,10 +34,12 @@ struct Run {
   double figures[figure_count] = {};
 };
 
-Run run(double dt_fraction, int substeps, std::uint64_t seed, std::size_t shots, double angle) {
+Run run(double dt_fraction, int substeps, std::uint64_t seed, std::size_t shots, double angle,
+        bool jumps = true) {
   PaperScene<double> scene = paper_scene<double>(100.0, angle, shots, dt_fraction);
   scene.nozzle.seed = seed;
   scene.settings.multi_rate.substeps = substeps;
+  scene.settings.multi_rate.ballistic_jumps = jumps;
   Simulation sim(scene.settings, HertzMindlinExact{}, FixedRestitution<double>(0.4),
                  HashedCellList<double>(0.25 * scene.nozzle.shot_radius),
                  CircularNozzle<double>(scene.nozzle), CollisionCounter{},
@@ -60,6 +62,7 @@ struct Config {
   std::string name;
   double dt_fraction;
   int substeps;
+  bool jumps = true;  ///< MultiRate::ballistic_jumps
 };
 
 }  // namespace
@@ -75,7 +78,8 @@ int main(int argc, char** argv) {
       {"fixed 0.05 T_R (reference)", 0.05, 0}, {"fixed 0.2 T_R", 0.2, 0},
       {"multi-rate 0.2 T_R x 8", 0.2, 8},      {"multi-rate 0.2 T_R x 16", 0.2, 16},
       {"multi-rate 0.2 T_R x 32", 0.2, 32},    {"multi-rate 0.2 T_R x 64", 0.2, 64},
-      {"multi-rate 0.1 T_R x 32", 0.1, 32}};
+      {"multi-rate 0.1 T_R x 32", 0.1, 32},    {"x 32, no ballistic jumps", 0.2, 32, false},
+      {"x 64, no ballistic jumps", 0.2, 64, false}};
   std::printf("# paper scene, %zu shots, %.1f deg, %d seeds; figures: mean over seeds; "
               "differences from the reference in %%\n", shots, angle, seeds);
   std::printf("%-28s %8s %7s", "stepping", "cpu_s", "fine%");
@@ -85,7 +89,8 @@ int main(int argc, char** argv) {
   for (std::size_t k = 0; k < configs.size(); ++k) {
     const Config& c = configs[k];
     std::vector<Run> runs;
-    for (int s = 0; s < seeds; ++s) runs.push_back(run(c.dt_fraction, c.substeps, 1 + s, shots, angle));
+    for (int s = 0; s < seeds; ++s)
+      runs.push_back(run(c.dt_fraction, c.substeps, 1 + s, shots, angle, c.jumps));
     std::vector<double> cpu;
     double mean[figure_count] = {}, fine = 0;
     for (const Run& r : runs) {

@@ -2,14 +2,16 @@
 // macro steps ballistically, the rest take the fine step. Checked against fixed stepping of the
 // same scene: impacts of a free stream at the same times and velocities, a collision across
 // many macro steps with the same outcome, determinism, shots that must wait at the nozzle, the
-// speed cap's diagnostic, and the settings' ranges (the kinetic-energy ledger under multi-rate
-// stepping: tests/scene/test_simulation.cpp).
+// speed cap's diagnostic, the settings' ranges, and ballistic jumps within a macro step against
+// taking every fine step (the kinetic-energy ledger under multi-rate stepping:
+// tests/scene/test_simulation.cpp).
 #include <doctest/doctest.h>
 
 #include <cmath>
 #include <map>
 #include <sstream>
 #include <string>
+#include <utility>
 
 #include "peendem/emit/circular_nozzle.hpp"
 #include "peendem/emit/shot_list.hpp"
@@ -52,25 +54,38 @@ SceneSettings<double> nozzle_settings(std::size_t shots, int substeps) {
 }
 
 /// The impact log of a free stream (no shot-shot contacts), by shot id.
-std::map<std::uint64_t, TargetImpact<double>> free_stream(int substeps) {
+std::map<std::uint64_t, TargetImpact<double>> free_stream(int substeps, bool jumps = true,
+                                                          std::uint64_t* fine_steps = nullptr) {
   auto p = paper_nozzle_parameters<double>(100.0, 60.0);
   p.seed = 4;
-  Simulation sim(nozzle_settings(scale_shots, substeps), HertzMindlinExact{},
-                 FixedRestitution<double>(0.4), NoPairs{}, CircularNozzle<double>(p),
-                 ImpactLog<double>{});
+  auto settings = nozzle_settings(scale_shots, substeps);
+  settings.multi_rate.ballistic_jumps = jumps;
+  Simulation sim(settings, HertzMindlinExact{}, FixedRestitution<double>(0.4), NoPairs{},
+                 CircularNozzle<double>(p), ImpactLog<double>{});
   CHECK(sim.run({}) == StopReason::drained);
+  if (fine_steps) *fine_steps = sim.fine_particle_steps();
   std::map<std::uint64_t, TargetImpact<double>> by_id;
   for (const auto& r : sim.observer<ImpactLog<double>>().records()) by_id[r.shot_id] = r;
   return by_id;
+}
+
+/// Every shot's velocity, free or active, by id.
+template <class Sim>
+std::map<std::uint64_t, V3> velocities_by_id(const Sim& sim) {
+  std::map<std::uint64_t, V3> velocity;
+  for (const ParticleStore<double>* store : {&sim.particles(), &sim.ballistic_particles()})
+    for (std::size_t i = 0; i < store->size(); ++i) velocity[store->id(i)] = store->velocity[i];
+  return velocity;
 }
 
 }  // namespace
 
 TEST_CASE("a free stream: the same impacts as fixed stepping, at the emitted velocity") {
   const auto fixed = free_stream(0);
-  for (int substeps : {2, 16, 64}) {
+  for (const auto& [substeps, jumps] : {std::pair{2, true}, {16, true}, {64, true}, {64, false}}) {
     CAPTURE(substeps);
-    const auto multi = free_stream(substeps);
+    CAPTURE(jumps);
+    const auto multi = free_stream(substeps, jumps);
     REQUIRE(fixed.size() == scale_shots);
     REQUIRE(multi.size() == fixed.size());
     for (const auto& [id, f] : fixed) {
@@ -82,6 +97,51 @@ TEST_CASE("a free stream: the same impacts as fixed stepping, at the emitted vel
       CHECK(m.peak_normal_force == doctest::Approx(f.peak_normal_force).epsilon(1e-9));
     }
   }
+}
+
+TEST_CASE("ballistic jumps: fewer fine steps, the impacts of the steps they skip") {
+  // The shots near the target fly ballistically up to two fine steps before they touch, so
+  // each contact starts at its own fine step and the log matches the one with every step.
+  std::uint64_t with_jumps = 0, without = 0;
+  const auto jumped = free_stream(64, true, &with_jumps);
+  const auto stepped = free_stream(64, false, &without);
+  REQUIRE(jumped.size() == stepped.size());
+  for (const auto& [id, f] : stepped) {
+    const auto& m = jumped.at(id);
+    CHECK(m.time == doctest::Approx(f.time).epsilon(1e-12));
+    CHECK((m.point - f.point).norm() <= 1e-12);
+    CHECK((m.rebound_velocity - f.rebound_velocity).norm() <= 1e-9 * f.impact_speed);
+  }
+  CHECK(with_jumps < without / 2);
+}
+
+TEST_CASE("ballistic jumps stop before a touch inside a macro step, and skip a near miss") {
+  // Two shots closing at 200 m/s from 2.2 mm: they touch 8 us in, inside the second macro step
+  // of 64 fine steps (4 us each); a third pair passes 0.3 mm clear of touching.
+  const auto run = [](int substeps, bool jumps) {
+    ShotList<double> list({shot_at(V3(-1.1e-3, 0, 5e-3), V3(100, 0, 0)),
+                           shot_at(V3(1.1e-3, 2e-5, 5e-3), V3(-100, 0, 0)),
+                           shot_at(V3(-1.1e-3, 6e-3, 5e-3), V3(100, 0, 0)),
+                           shot_at(V3(1.1e-3, 6e-3 + 2 * shot_radius + 3e-4, 5e-3), V3(-100, 0, 0))});
+    auto s = nozzle_settings(4, substeps);
+    s.multi_rate.ballistic_jumps = jumps;
+    Simulation sim(s, HertzMindlinExact{}, FixedRestitution<double>(0.4), AllPairs{},
+                   std::move(list), CollisionCounter{});
+    sim.run({.simulated_time = 30e-6});
+    REQUIRE(sim.observer<CollisionCounter>().shot_shot == 1);
+    return std::pair(velocities_by_id(sim), sim.fine_particle_steps());
+  };
+  const auto [fixed, fixed_steps] = run(0, false);
+  const auto [stepped, stepped_steps] = run(64, false);
+  const auto [jumped, jumped_steps] = run(64, true);
+  REQUIRE(fixed.size() == 4);
+  CHECK(fixed.at(0).x() < 0);  // the first pair rebounded
+  for (std::uint64_t id : {0, 1, 2, 3}) {
+    CHECK((jumped.at(id) - fixed.at(id)).norm() <= 1e-9 * 100);
+    CHECK((stepped.at(id) - fixed.at(id)).norm() <= 1e-9 * 100);
+  }
+  CHECK(fixed.at(2) == V3(100, 0, 0));  // the near miss flew on untouched
+  CHECK(jumped_steps < stepped_steps);
 }
 
 TEST_CASE("a collision many macro steps ahead has the outcome of fixed stepping") {
@@ -96,11 +156,7 @@ TEST_CASE("a collision many macro steps ahead has the outcome of fixed stepping"
                    std::move(list), CollisionCounter{});
     sim.run({.simulated_time = 60e-6});
     REQUIRE(sim.observer<CollisionCounter>().shot_shot == 1);
-    std::map<std::uint64_t, V3> velocity;
-    const auto& view = sim;
-    for (const ParticleStore<double>* store : {&view.particles(), &view.ballistic_particles()})
-      for (std::size_t i = 0; i < store->size(); ++i) velocity[store->id(i)] = store->velocity[i];
-    return velocity;
+    return velocities_by_id(sim);
   };
   const auto fixed = run(0), multi = run(64);
   REQUIRE(fixed.size() == 2);

@@ -16,12 +16,23 @@
 //   x += h v + h^2/2 g,   v += h g,
 // which is what velocity Verlet gives for a constant force, so a shot's free flight is the same
 // in both modes to rounding. Nothing can touch a free shot within h, so no contact is missed.
+//
+// Ballistic jumps (on by default): within a macro step, while no contact is open, the active
+// shots feel gravity alone, so they too fly exactly ballistically until the first touch among
+// them (the free shots cannot reach them within h). The scene takes the earliest time any of
+// them could touch the target (a lower bound: for a plane or a box the distance along the path
+// is convex, so it stays above its tangent; other targets are bounded by |v|) or another active
+// shot (exact: their relative motion is linear), and flies them ballistically up to two fine
+// steps before it and before the next emitted shot enters; the fine steps resume there, so a
+// contact starts at the fine step it would start at with every step taken, and a resolved
+// contact is found one step ahead as usual.
 // Shots enter at macro-step boundaries (advanced ballistically by the emitter from their
 // emission time) and leave the domain at macro-step boundaries.
 #pragma once
 
 #include <Eigen/Core>
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include "peendem/core/error.hpp"
@@ -37,6 +48,8 @@ struct MultiRate {
   T speed_margin = T(1.25);
   /// Extra gap on every bound, as a fraction of the shot radius (rounding); >= 0.
   T gap_margin_fraction_of_radius = T(0.02);
+  /// Ballistic jumps of the active shots while no contact is open (see the header).
+  bool ballistic_jumps = true;
 
   [[nodiscard]] bool enabled() const noexcept { return substeps > 0; }
 
@@ -56,6 +69,38 @@ struct MultiRate {
 template <class T>
 [[nodiscard]] T reach_bound(T speed, T gravity, T h, T margin) noexcept {
   return speed * h + T(0.5) * gravity * h * h + margin;
+}
+
+/// Lower bound of the time until a gap closes, from gap(t) >= gap - approach_speed t -
+/// gravity t^2 / 2 (s): 0 when the gap is not positive (or NaN), infinity when it never closes.
+/// An approaching gap has `margin` taken off first (rounding); a receding one stays above its
+/// present value until gravity could turn it, far ahead, so it needs none.
+template <class T>
+[[nodiscard]] T time_to_close(T gap, T approach_speed, T gravity, T margin) noexcept {
+  const T c = approach_speed > T(0) ? gap - margin : gap;
+  if (!(c > T(0))) return T(0);
+  const T root = std::sqrt(approach_speed * approach_speed + T(2) * gravity * c);
+  // The positive root of gravity t^2 / 2 + approach_speed t - c, in the form that does not
+  // cancel.
+  if (approach_speed > T(0)) return T(2) * c / (approach_speed + root);
+  return gravity > T(0) ? (root - approach_speed) / gravity : std::numeric_limits<T>::infinity();
+}
+
+/// When two bodies on the linear relative path dx + dv t, apart now (|dx| > reach), first come
+/// within reach + margin (s): 0 if they touch now (or the input is NaN), infinity if they draw
+/// apart or pass by.
+template <class T>
+[[nodiscard]] T touch_time(const Eigen::Matrix<T, 3, 1>& dx, const Eigen::Matrix<T, 3, 1>& dv,
+                           T reach, T margin) noexcept {
+  const T d2 = dx.squaredNorm();
+  if (!(d2 > reach * reach)) return T(0);
+  const T b = dx.dot(dv);
+  if (b >= T(0)) return std::numeric_limits<T>::infinity();  // the distance only grows
+  const T c = d2 - (reach + margin) * (reach + margin);
+  if (!(c > T(0))) return T(0);
+  const T discriminant = b * b - dv.squaredNorm() * c;
+  if (discriminant < T(0)) return std::numeric_limits<T>::infinity();  // passing by
+  return c / (-b + std::sqrt(discriminant));
 }
 
 /// Exact free flight over h under constant acceleration g; returns the kinetic-energy change

@@ -818,12 +818,82 @@ private:
         time_ = start_time_ + T(steps_) * dt;
         break;
       }
+      if (settings_.multi_rate.ballistic_jumps)
+        if (const std::uint64_t jump = ballistic_jump_steps(end - steps_); jump >= 2) {
+          fly_active_ballistically(jump);
+          continue;
+        }
       fine_step(false);
     }
     check_speed_cap(v_cap);
     remove_outside(ballistic_);
     particle_steps_ += std::uint64_t(substeps) * ballistic_.size();
     if (store_.empty()) std::apply([&](auto&... o) { (notify_step(o), ...); }, observers_);
+  }
+
+  /// Up to this many active shots a ballistic jump is tested (every pair among them is).
+  static constexpr std::size_t ballistic_jump_shot_limit = 32;
+
+  /// Fine steps the active shots may fly ballistically from now, at most `most`: none while a
+  /// contact is open or a pending shot is due, else up to two steps before the earliest time
+  /// any of them could touch the target or another of them (integrate/multi_rate.hpp).
+  std::uint64_t ballistic_jump_steps(std::uint64_t most) const {
+    const std::size_t n = store_.size();
+    if (n > ballistic_jump_shot_limit || !target_.empty() || !resolved_.empty() ||
+        open_shot_contacts() != 0)
+      return 0;
+    const T dt = settings_.time_step;
+    T horizon = std::numeric_limits<T>::infinity();  // s from now
+    for (const PendingShot& p : pending_) horizon = std::min(horizon, p.emission_time - time_);
+    const T g = settings_.gravity.norm();
+    const T margin_fraction = settings_.multi_rate.gap_margin_fraction_of_radius;
+    std::visit(
+        [&](const auto& wall) {
+          using Wall = std::decay_t<decltype(wall)>;
+          for (std::size_t i = 0; i < n; ++i) {
+            const Vector3 x = store_.position[i], v = store_.velocity[i];
+            const T margin = margin_fraction * store_.radius(i);
+            if constexpr (std::is_same_v<Wall, Plane<T>> || std::is_same_v<Wall, Box<T>>) {
+              // The distance along a straight path to a convex body stays above its tangent;
+              // gravity bends the path by g t^2 / 2 at most.
+              const WallContact<T> c = wall.contact(x, store_.radius(i));
+              horizon = std::min(horizon, time_to_close(-c.overlap, -v.dot(c.normal), g, margin));
+            } else {
+              horizon = std::min(
+                  horizon, time_to_close(wall_gap(wall, x, store_.radius(i)), v.norm(), g, margin));
+            }
+          }
+        },
+        settings_.target);
+    if constexpr (has_shot_shot)
+      for (std::size_t i = 0; i < n && horizon > T(0); ++i)
+        for (std::size_t j = i + 1; j < n; ++j) {
+          const T reach = store_.radius(i) + store_.radius(j);
+          horizon = std::min(horizon, touch_time(Vector3(store_.position[i] - store_.position[j]),
+                                                 Vector3(store_.velocity[i] - store_.velocity[j]),
+                                                 reach, margin_fraction * reach));
+        }
+    const T steps = std::floor(horizon / dt) - T(2);
+    if (!(steps >= T(2))) return 0;
+    return steps < T(most) ? std::uint64_t(steps) : most;
+  }
+
+  /// The ballistic jump: every active shot flies k fine steps in one exact ballistic step (no
+  /// contact is open, so the last evaluation's force on each was its weight, and its torque
+  /// zero); observers see the state after it, as after a step.
+  void fly_active_ballistically(std::uint64_t k) {
+    const T dt = settings_.time_step, h = T(k) * dt;
+    for (std::size_t i = 0; i < store_.size(); ++i) {
+      Vector3 x = store_.position[i], v = store_.velocity[i];
+      energy_.gravity_work += store_.mass(i) * ballistic_advance(x, v, settings_.gravity, h);
+      store_.position.set(i, x);
+      store_.velocity.set(i, v);
+    }
+    steps_ += k;
+    time_ = start_time_ + T(steps_) * dt;
+    particle_steps_ += k * store_.size();
+    remove_outside(store_);
+    std::apply([&](auto&... o) { (notify_step(o), ...); }, observers_);
   }
 
   /// A shot the emitter handed out that has not entered yet.
