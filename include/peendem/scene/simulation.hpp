@@ -1134,27 +1134,24 @@ private:
         test(cell_members_[x], cell_members_[y]);
       }
     };
-    for (std::size_t ib = 0; ib < nb; ++ib)
-      for (std::size_t ia = 0; ia < na; ++ia) {
-        const std::size_t k = ia + na * ib;
-        const std::uint32_t own_end = cell_start_[k + 1];
-        if (cell_start_[k] == own_end) continue;
-        // Forward neighbours: (ia+1, ib), then (ia-1 .. ia+1, ib+1), which are consecutive.
-        const std::uint32_t right_begin = ia + 1 < na ? cell_start_[k + 1] : own_end;
-        const std::uint32_t right_end = ia + 1 < na ? cell_start_[k + 2] : own_end;
-        std::uint32_t up_begin = 0, up_end = 0;
-        if (ib + 1 < nb) {
-          const std::size_t first = (ia > 0 ? ia - 1 : 0) + na * (ib + 1);
-          const std::size_t last = std::min(ia + 1, na - 1) + na * (ib + 1);
-          up_begin = cell_start_[first];
-          up_end = cell_start_[last + 1];
-        }
-        for (std::uint32_t x = cell_start_[k]; x < own_end; ++x) {
-          scan(x, x + 1, own_end);
-          scan(x, right_begin, right_end);
-          scan(x, up_begin, up_end);
-        }
+    // The occupied cells in order, each against itself and its forward neighbours: the next
+    // cell along a (consecutive in the sorted shots, so one run with the own cell's rest), then
+    // cells a-1 .. a+1 of the next row (one run).
+    for (std::uint32_t x = 0; x < n;) {
+      const std::size_t k = cell_of_[cell_members_[x]];
+      const std::size_t ia = k % na, ib = k / na;
+      const std::uint32_t own_end = cell_start_[k + 1];
+      const std::uint32_t near_end = ia + 1 < na ? cell_start_[k + 2] : own_end;
+      std::uint32_t up_begin = 0, up_end = 0;
+      if (ib + 1 < nb) {
+        up_begin = cell_start_[(ia > 0 ? ia - 1 : 0) + na * (ib + 1)];
+        up_end = cell_start_[std::min(ia + 1, na - 1) + na * (ib + 1) + 1];
       }
+      for (; x < own_end; ++x) {
+        scan(x, x + 1, near_end);
+        scan(x, up_begin, up_end);
+      }
+    }
     for (bool changed = true; changed;) {
       changed = false;
       for (const ClosePair& p : close_pairs_) {
