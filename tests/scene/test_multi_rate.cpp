@@ -116,8 +116,8 @@ TEST_CASE("ballistic jumps: fewer fine steps, the impacts of the steps they skip
 }
 
 TEST_CASE("ballistic jumps stop before a touch inside a macro step, and skip a near miss") {
-  // Two shots closing at 200 m/s from 2.2 mm: they touch 8 us in, inside the second macro step
-  // of 64 fine steps (4 us each); a third pair passes 0.3 mm clear of touching.
+  // Two shots closing at 200 m/s from 2.2 mm: they touch 8.1 us in, inside the third macro
+  // step of 64 fine steps (4 us each); a second pair passes 0.3 mm clear of touching.
   const auto run = [](int substeps, bool jumps) {
     ShotList<double> list({shot_at(V3(-1.1e-3, 0, 5e-3), V3(100, 0, 0)),
                            shot_at(V3(1.1e-3, 2e-5, 5e-3), V3(-100, 0, 0)),
