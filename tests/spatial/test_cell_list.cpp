@@ -79,23 +79,53 @@ double cutoff(const ParticleStore<T>& s, std::size_t i, std::size_t j, double sk
 template <class T>
 constexpr double ambiguity = 64 * std::numeric_limits<T>::epsilon();
 
-/// The list is sorted i-major without duplicates, contains every pair clearly inside the cutoff
-/// and no pair clearly outside. Returns the number of pairs clearly inside.
+/// The list is sorted i-major, each pair once (i < j < n), and no pair is farther apart than
+/// the cutoff with `skin`.
 template <class T>
-std::size_t check_against_brute_force(const HashedCellList<T>& list, const ParticleStore<T>& s) {
-  const double skin = double(list.skin());
+void check_i_major_within(const HashedCellList<T>& list, const ParticleStore<T>& s, double skin) {
   const auto pairs = list.pairs();
-  std::vector<std::pair<std::uint32_t, std::uint32_t>> listed;
   for (std::size_t k = 0; k < pairs.size(); ++k) {
     REQUIRE(pairs.first(k) < pairs.second(k));
     REQUIRE(pairs.second(k) < s.size());
     if (k > 0)
       REQUIRE(std::pair(pairs.first(k - 1), pairs.second(k - 1)) <
               std::pair(pairs.first(k), pairs.second(k)));
-    listed.emplace_back(pairs.first(k), pairs.second(k));
     CHECK(distance(s, pairs.first(k), pairs.second(k)) <
           cutoff(s, pairs.first(k), pairs.second(k), skin) * (1 + ambiguity<T>));
   }
+}
+
+/// previous_pair_index() maps every pair to its index in `old_keys` by particle ids, or to
+/// no_previous_pair; returns the counts of carried and fresh pairs.
+template <class T>
+std::pair<std::size_t, std::size_t> check_previous_index(const HashedCellList<T>& list,
+                                                         const ParticleStore<T>& s,
+                                                         const std::vector<PairKey>& old_keys) {
+  std::map<PairKey, std::uint32_t> old_index;
+  for (std::uint32_t k = 0; k < old_keys.size(); ++k) old_index[old_keys[k]] = k;
+  const auto map = list.previous_pair_index();
+  REQUIRE(map.size() == list.pairs().size());
+  std::size_t carried = 0, fresh = 0;
+  for (std::size_t k = 0; k < map.size(); ++k) {
+    const PairKey key =
+        peendem::make_pair_key(s.id(list.pairs().first(k)), s.id(list.pairs().second(k)));
+    CHECK(list.pair_key(k) == key);
+    const auto it = old_index.find(key);
+    CHECK(map[k] == (it == old_index.end() ? peendem::no_previous_pair : it->second));
+    (map[k] == peendem::no_previous_pair ? fresh : carried) += 1;
+  }
+  return {carried, fresh};
+}
+
+/// The list is sorted i-major without duplicates, contains every pair clearly inside the cutoff
+/// and no pair clearly outside. Returns the number of pairs clearly inside.
+template <class T>
+std::size_t check_against_brute_force(const HashedCellList<T>& list, const ParticleStore<T>& s) {
+  const double skin = double(list.skin());
+  check_i_major_within(list, s, skin);
+  const auto pairs = list.pairs();
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> listed;
+  for (std::size_t k = 0; k < pairs.size(); ++k) listed.emplace_back(pairs.first(k), pairs.second(k));
   std::size_t inside = 0, missing = 0;
   for (std::uint32_t i = 0; i < s.size(); ++i)
     for (std::uint32_t j = i + 1; j < s.size(); ++j)
@@ -373,16 +403,7 @@ TEST_CASE_TEMPLATE("a stream-like particle set: repairs keep every contact, in a
 
     // Sorted i-major, each pair once; no pair beyond the cutoff plus the skin/2 each particle
     // may have moved since its reference; every touching pair listed.
-    const auto pairs = list.pairs();
-    for (std::size_t k = 0; k < pairs.size(); ++k) {
-      REQUIRE(pairs.first(k) < pairs.second(k));
-      REQUIRE(pairs.second(k) < store.size());
-      if (k > 0)
-        REQUIRE(std::pair(pairs.first(k - 1), pairs.second(k - 1)) <
-                std::pair(pairs.first(k), pairs.second(k)));
-      CHECK(distance(store, pairs.first(k), pairs.second(k)) <
-            cutoff(store, pairs.first(k), pairs.second(k), 2 * skin) * (1 + ambiguity<T>));
-    }
+    check_i_major_within(list, store, 2 * skin);
     HashedCellList<T> fresh{T(skin)};
     fresh.update(store);
     const auto touching_now = touching(fresh, store);
@@ -397,16 +418,7 @@ TEST_CASE_TEMPLATE("a stream-like particle set: repairs keep every contact, in a
     CHECK(touching_now.size() == touching_brute);
 
     // A repaired list still maps its pairs to the previous list by id.
-    if (list.repair_count() > repairs) {
-      std::map<PairKey, std::uint32_t> old_index;
-      for (std::uint32_t k = 0; k < old_keys.size(); ++k) old_index[old_keys[k]] = k;
-      const auto previous = list.previous_pair_index();
-      REQUIRE(previous.size() == pairs.size());
-      for (std::size_t k = 0; k < pairs.size(); ++k) {
-        const auto it = old_index.find(list.pair_key(k));
-        CHECK(previous[k] == (it == old_index.end() ? peendem::no_previous_pair : it->second));
-      }
-    }
+    if (list.repair_count() > repairs) check_previous_index(list, store, old_keys);
   }
   // Most set changes were repaired; motion still forced rebuilds.
   CHECK(list.repair_count() > changed_sets / 2);
@@ -549,19 +561,7 @@ TEST_CASE("previous_pair_index carries history across rebuilds, by index and by 
   for (auto k : list.previous_pair_index()) CHECK(k == peendem::no_previous_pair);
 
   auto check_history = [&](const std::vector<PairKey>& old_keys) {
-    std::map<PairKey, std::uint32_t> old_index;
-    for (std::uint32_t k = 0; k < old_keys.size(); ++k) old_index[old_keys[k]] = k;
-    const auto map = list.previous_pair_index();
-    REQUIRE(map.size() == list.pairs().size());
-    std::size_t carried = 0, fresh = 0;
-    for (std::size_t k = 0; k < map.size(); ++k) {
-      const PairKey key = peendem::make_pair_key(store.id(list.pairs().first(k)),
-                                                 store.id(list.pairs().second(k)));
-      CHECK(list.pair_key(k) == key);
-      const auto it = old_index.find(key);
-      CHECK(map[k] == (it == old_index.end() ? peendem::no_previous_pair : it->second));
-      (map[k] == peendem::no_previous_pair ? fresh : carried) += 1;
-    }
+    const auto [carried, fresh] = check_previous_index(list, store, old_keys);
     CHECK(carried > 0);
     CHECK(fresh > 0);
   };

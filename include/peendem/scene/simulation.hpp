@@ -804,12 +804,7 @@ private:
     const T h = T(substeps) * dt;
     take_emitted(time_ + h);
     const T v_cap = sort_active(h);
-    for (std::size_t i = 0; i < ballistic_.size(); ++i) {
-      Vector3 x = ballistic_.position[i], v = ballistic_.velocity[i];
-      energy_.gravity_work += ballistic_.mass(i) * ballistic_advance(x, v, settings_.gravity, h);
-      ballistic_.position.set(i, x);
-      ballistic_.velocity.set(i, v);
-    }
+    fly_ballistically(ballistic_, h);
     const std::uint64_t end = steps_ + std::uint64_t(substeps);
     while (steps_ < end) {
       if (store_.empty() && target_.empty() && resolved_.empty() && open_shot_contacts() == 0 &&
@@ -882,18 +877,24 @@ private:
   /// contact is open, so the last evaluation's force on each was its weight, and its torque
   /// zero); observers see the state after it, as after a step.
   void fly_active_ballistically(std::uint64_t k) {
-    const T dt = settings_.time_step, h = T(k) * dt;
-    for (std::size_t i = 0; i < store_.size(); ++i) {
-      Vector3 x = store_.position[i], v = store_.velocity[i];
-      energy_.gravity_work += store_.mass(i) * ballistic_advance(x, v, settings_.gravity, h);
-      store_.position.set(i, x);
-      store_.velocity.set(i, v);
-    }
+    const T dt = settings_.time_step;
+    fly_ballistically(store_, T(k) * dt);
     steps_ += k;
     time_ = start_time_ + T(steps_) * dt;
     particle_steps_ += k * store_.size();
     remove_outside(store_);
     std::apply([&](auto&... o) { (notify_step(o), ...); }, observers_);
+  }
+
+  /// Every shot of s (the ballistic store, or the particle store in a jump) in one exact free
+  /// flight of h; the work of gravity goes to the energy ledger.
+  void fly_ballistically(ParticleStore<T>& s, T h) {
+    for (std::size_t i = 0; i < s.size(); ++i) {
+      Vector3 x = s.position[i], v = s.velocity[i];
+      energy_.gravity_work += s.mass(i) * ballistic_advance(x, v, settings_.gravity, h);
+      s.position.set(i, x);
+      s.velocity.set(i, v);
+    }
   }
 
   /// A shot the emitter handed out that has not entered yet.
