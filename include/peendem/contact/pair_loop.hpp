@@ -508,6 +508,8 @@ struct ChunkLanes {
   alignas(64) T dv[3][NV];
   alignas(64) T wi[3][NW], wj[3][NW];
   alignas(64) T history[HS][NH];
+  /// Contact mask of each batch of candidates (the AVX-512 listing with history).
+  std::uint16_t batch_hits[HistorySlotCount > 0 ? pair_chunk / 8 : 1];
 };
 
 /// Lanes of the block starting at listed contact b (aligned loads from the chunk buffers).
@@ -680,7 +682,7 @@ void pair_loop(const Law& law, const ContactCoefficients<T>& coefficients, const
       fill_motion_lanes<need, hardware>(particles, buf, listed);
     }
     // The chunk's history is reset (contiguous stores); pass 2 writes the contacts' back.
-    if (!listing)  // (the vector listing resets the candidates not in contact itself)
+    if (!listing)  // (the vector listing's write-back resets the candidates not in contact)
       for (int q = 0; q < HS; ++q) std::fill_n(history->slot(q) + k0, m, T(0));
     const std::size_t padded = (listed + W - 1) / W * W;
     for (std::size_t l = listed; l < padded; ++l) {
@@ -724,6 +726,13 @@ void pair_loop(const Law& law, const ContactCoefficients<T>& coefficients, const
       }
       emit(buf.first + b, buf.second + b, buf.pair + b, count, out);
     }
+#if PEENDEM_AVX512_LISTING
+    if constexpr (vectorised && HS > 0)
+      if (listing) {
+        write_back_history<HS>(buf, k0, m, history_slot);
+        continue;
+      }
+#endif
     for (int q = 0; q < HS; ++q) {
       T* dst = history->slot(q);
       for (std::size_t l = 0; l < listed; ++l) dst[buf.pair[l]] = buf.history[q][l];

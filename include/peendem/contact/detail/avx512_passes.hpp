@@ -6,9 +6,10 @@
 //    roundings as the scalar test (pair_contact_measure), so every path lists the same contacts;
 //    the contacts' indices, relative positions, radii and history compressed into the chunk's
 //    lane buffers at the running count (up to a batch width of lanes past it are written and
-//    overwritten by the next batch: the buffers have lane_pad spare lanes), the others' history
-//    reset by masked stores. Double reads x, y, z, r from a packed per-particle copy (one 256-bit
-//    load and a transpose per particle, pack_xyzr); float gathers them from the arrays.
+//    overwritten by the next batch: the buffers have lane_pad spare lanes); after the law the
+//    history goes back by expanding stores, zero where no contact (write_back_history). Double
+//    reads x, y, z, r from a packed per-particle copy (one 256-bit load and a transpose per
+//    particle, pack_xyzr); float gathers them from the arrays.
 //  - Motion (double): velocities and spins of a batch of listed contacts from per-particle rows
 //    (pack_motion, one load per particle and a transpose).
 //  - Sums (double): forces and torques summed per particle in 64-byte rows (PackedAccumulator).
@@ -62,8 +63,9 @@ struct avx512_ops<double> {
                             _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
   }
   static vec load(mask m, const double* p) noexcept { return _mm512_maskz_loadu_pd(m, p); }
-  static void store_zero(double* p, mask m) noexcept {
-    _mm512_mask_storeu_pd(p, m, _mm512_setzero_pd());
+  /// p[l] for the valid lanes l: the next of src's values where hit, else zero.
+  static void expand_store(double* p, mask valid, mask hit, const double* src) noexcept {
+    _mm512_mask_storeu_pd(p, valid, _mm512_maskz_expand_pd(hit, _mm512_loadu_pd(src)));
   }
   static vec sub(vec a, vec b) noexcept { return _mm512_sub_pd(a, b); }
   static vec add(vec a, vec b) noexcept { return _mm512_add_pd(a, b); }
@@ -103,8 +105,8 @@ struct avx512_ops<float> {
     return _mm512_mask_i32gather_ps(_mm512_setzero_ps(), m, i, p, 4);
   }
   static vec load(mask m, const float* p) noexcept { return _mm512_maskz_loadu_ps(m, p); }
-  static void store_zero(float* p, mask m) noexcept {
-    _mm512_mask_storeu_ps(p, m, _mm512_setzero_ps());
+  static void expand_store(float* p, mask valid, mask hit, const float* src) noexcept {
+    _mm512_mask_storeu_ps(p, valid, _mm512_maskz_expand_ps(hit, _mm512_loadu_ps(src)));
   }
   static vec sub(vec a, vec b) noexcept { return _mm512_sub_ps(a, b); }
   static vec add(vec a, vec b) noexcept { return _mm512_add_ps(a, b); }
@@ -126,14 +128,15 @@ struct avx512_ops<float> {
 /// The part of the listing after the geometry, for one batch of candidates k .. k + width - 1
 /// (valid: those that exist; i, j: their particle indices; d, ri, rj: x_i - x_j and the radii):
 /// the contact test with pair_contact_measure's roundings, fma(reach, reach, -fma(dz, dz,
-/// fma(dy, dy, dx dx))), the contacts compressed into buf at `listed`, their history read and
-/// the others' reset (slots[q] + k). Returns the new count.
+/// fma(dy, dy, dx dx))), the contacts compressed into buf at `listed` with their history (read
+/// from slots[q] + k), the batch's contact mask kept for write_back_history. Returns the new
+/// count.
 template <int HS, class T, class Buf>
 [[gnu::always_inline]] inline std::size_t compress_contacts(
     typename avx512_ops<T>::mask valid, typename avx512_ops<T>::index i,
     typename avx512_ops<T>::index j, std::size_t k, const typename avx512_ops<T>::vec (&d)[3],
     typename avx512_ops<T>::vec ri, typename avx512_ops<T>::vec rj, Buf& buf,
-    std::size_t listed, T* const* slots) noexcept {
+    std::size_t listed, T* const* slots, std::size_t batch) noexcept {
   using op = avx512_ops<T>;
   using mask = typename op::mask;
   const auto reach = op::add(ri, rj);
@@ -145,12 +148,28 @@ template <int HS, class T, class Buf>
   for (int c = 0; c < 3; ++c) op::compress_store(buf.d[c] + listed, hit, d[c]);
   op::compress_store(buf.ri + listed, hit, ri);
   op::compress_store(buf.rj + listed, hit, rj);
-  for (int q = 0; q < HS; ++q) {
-    T* slot = slots[q] + k;
-    op::compress_store(buf.history[q] + listed, hit, op::load(valid, slot));
-    op::store_zero(slot, mask(valid & ~hit));  // no contact: history reset
+  if constexpr (HS > 0) {
+    for (int q = 0; q < HS; ++q)
+      op::compress_store(buf.history[q] + listed, hit, op::load(valid, slots[q] + k));
+    buf.batch_hits[batch] = hit;
   }
   return listed + op::count(hit);
+}
+
+/// Writes the history of the chunk's m candidates (from k0) back after the law: the contacts'
+/// new values from the lane buffers, expanded to their candidates' places, and zero for the
+/// others (the reset of pairs not in contact), in whole-batch stores.
+template <int HS, class T, class Buf>
+[[gnu::always_inline]] inline void write_back_history(const Buf& buf, std::size_t k0,
+                                                      std::size_t m, T* const* slots) noexcept {
+  using op = avx512_ops<T>;
+  std::size_t listed = 0;
+  for (std::size_t l = 0; l < m; l += op::width) {
+    const auto hit = typename op::mask(buf.batch_hits[l / op::width]);
+    for (int q = 0; q < HS; ++q)
+      op::expand_store(slots[q] + k0 + l, op::valid(m - l), hit, buf.history[q] + listed);
+    listed += op::count(hit);
+  }
 }
 
 /// Lists the contacts among candidates k0 .. k0 + m - 1 (first/second: unit-stride index
@@ -170,7 +189,7 @@ template <int HS, class T, class Buf>
     typename op::vec d[3];
     for (int c = 0; c < 3; ++c) d[c] = op::sub(op::gather(valid, i, x[c]), op::gather(valid, j, x[c]));
     listed = compress_contacts<HS>(valid, i, j, k0 + l, d, op::gather(valid, i, r),
-                                   op::gather(valid, j, r), buf, listed, slots);
+                                   op::gather(valid, j, r), buf, listed, slots, l / op::width);
   }
   return listed;
 }
@@ -239,7 +258,7 @@ template <int HS, class Buf>
     load_xyzr8(packed, si, xj, yj, zj, rj);
     const __m512d d[3] = {_mm512_sub_pd(xi, xj), _mm512_sub_pd(yi, yj), _mm512_sub_pd(zi, zj)};
     listed = compress_contacts<HS>(valid, load8(fi), load8(si), k0 + l, d, ri, rj, buf, listed,
-                                   slots);
+                                   slots, l / 8);
   }
   return listed;
 }
