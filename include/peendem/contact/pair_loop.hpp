@@ -577,7 +577,8 @@ PEENDEM_PAIR_INLINE void fill_motion_lanes(const Access& particles, Buf& buf, st
 ///     which resets the candidates not in contact;
 ///  2. the law on the listed pairs, W at a time from aligned loads, every lane a contact,
 ///     handing each block's results to `emit(first, second, pair, count, out)` (pair =
-///     positions in the candidate list); the contacts' history written back after the chunk.
+///     positions in the candidate list; not filled by the AVX-512 listing when pair_index is
+///     false); the contacts' history written back after the chunk.
 /// Up to this many particles the AVX-512 loop keeps velocities, spins and force sums in
 /// per-particle rows (detail/avx512_passes.hpp); beyond, the rows outgrow the caches and the
 /// extra passes over them cost more than they save (measured at 1e6 particles).
@@ -593,7 +594,8 @@ inline std::size_t index_bound(const PairList& pairs) noexcept {
 
 template <class Lanes, class Law, class T, class Access, class H, class Emit>
 void pair_loop(const Law& law, const ContactCoefficients<T>& coefficients, const Access& particles,
-               const PairList& pairs, H* history, T dt, Emit&& emit, std::size_t bound = 0) {
+               const PairList& pairs, H* history, T dt, Emit&& emit, std::size_t bound = 0,
+               bool pair_index = true) {
   using S = typename lane_type<Lanes, T>::type;
   constexpr std::size_t W = lane_io<S>::width;
   constexpr gather_mode Gather = Lanes::gather;
@@ -644,11 +646,11 @@ void pair_loop(const Law& law, const ContactCoefficients<T>& coefficients, const
         const SoaArrays<T> a = particles.soa();
         if constexpr (std::is_same_v<T, double>) {  // motion from the rows in pass 2, if any
           listed = list_contacts_packed<HS>(packed, pairs.first, pairs.second, k0, m, buf,
-                                            history_slot);
+                                            history_slot, pair_index);
           if (!packed_motion) fill_motion_lanes<need, hardware>(particles, buf, listed);
         } else {
           listed = list_contacts_avx512<HS>(a.position, a.radius, pairs.first, pairs.second, k0,
-                                            m, buf, history_slot);
+                                            m, buf, history_slot, pair_index);
           fill_motion_lanes<need, hardware>(particles, buf, listed);
         }
       }
@@ -686,7 +688,8 @@ void pair_loop(const Law& law, const ContactCoefficients<T>& coefficients, const
       for (int q = 0; q < HS; ++q) std::fill_n(history->slot(q) + k0, m, T(0));
     const std::size_t padded = (listed + W - 1) / W * W;
     for (std::size_t l = listed; l < padded; ++l) {
-      buf.first[l] = buf.first[0], buf.second[l] = buf.second[0], buf.pair[l] = buf.pair[0];
+      buf.first[l] = buf.first[0], buf.second[l] = buf.second[0];
+      if (pair_index || !listing) buf.pair[l] = buf.pair[0];
       for (int q = 0; q < 3; ++q) {
         buf.d[q][l] = T(0);
         if constexpr (need::velocity) buf.dv[q][l] = T(0);
@@ -855,7 +858,7 @@ void add_pair_forces(const Law& law, const ContactCoefficients<T>& coefficients,
               std::size_t count, const auto& out) {
             rows.add<tangential>(first, second, count, out);
           },
-          bound);
+          bound, false);
       const SoaOutputs<T> o = p.soa_outputs();
       rows.flush<tangential>(o.force, o.torque);
       return;
@@ -874,7 +877,7 @@ void add_pair_forces(const Law& law, const ContactCoefficients<T>& coefficients,
                                else
                                  acc.add(first[l], second[l], f);
                              }
-                           }, bound);
+                           }, bound, false);
   acc.flush();
 }
 

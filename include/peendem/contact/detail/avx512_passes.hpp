@@ -129,14 +129,14 @@ struct avx512_ops<float> {
 /// (valid: those that exist; i, j: their particle indices; d, ri, rj: x_i - x_j and the radii):
 /// the contact test with pair_contact_measure's roundings, fma(reach, reach, -fma(dz, dz,
 /// fma(dy, dy, dx dx))), the contacts compressed into buf at `listed` with their history (read
-/// from slots[q] + k), the batch's contact mask kept for write_back_history. Returns the new
-/// count.
+/// from slots[q] + k) and, if pair_index, their positions in the candidate list; the batch's
+/// contact mask kept for write_back_history. Returns the new count.
 template <int HS, class T, class Buf>
 [[gnu::always_inline]] inline std::size_t compress_contacts(
     typename avx512_ops<T>::mask valid, typename avx512_ops<T>::index i,
     typename avx512_ops<T>::index j, std::size_t k, const typename avx512_ops<T>::vec (&d)[3],
     typename avx512_ops<T>::vec ri, typename avx512_ops<T>::vec rj, Buf& buf,
-    std::size_t listed, T* const* slots, std::size_t batch) noexcept {
+    std::size_t listed, T* const* slots, std::size_t batch, bool pair_index) noexcept {
   using op = avx512_ops<T>;
   using mask = typename op::mask;
   const auto reach = op::add(ri, rj);
@@ -144,7 +144,8 @@ template <int HS, class T, class Buf>
   const mask hit = op::positive(valid, op::fmsub(reach, reach, dd));
   op::compress_store(buf.first + listed, hit, i);
   op::compress_store(buf.second + listed, hit, j);
-  op::compress_store(buf.pair + listed, hit, op::lane_numbers(std::uint32_t(k)));
+  if (pair_index)
+    op::compress_store(buf.pair + listed, hit, op::lane_numbers(std::uint32_t(k)));
   for (int c = 0; c < 3; ++c) op::compress_store(buf.d[c] + listed, hit, d[c]);
   op::compress_store(buf.ri + listed, hit, ri);
   op::compress_store(buf.rj + listed, hit, rj);
@@ -179,7 +180,7 @@ template <int HS, class T, class Buf>
 template <int HS, class T, class Buf>
 [[gnu::always_inline]] inline std::size_t list_contacts_avx512(
     const T* const (&x)[3], const T* r, const std::uint32_t* first, const std::uint32_t* second,
-    std::size_t k0, std::size_t m, Buf& buf, T* const* slots) noexcept {
+    std::size_t k0, std::size_t m, Buf& buf, T* const* slots, bool pair_index) noexcept {
   using op = avx512_ops<T>;
   std::size_t listed = 0;
   for (std::size_t l = 0; l < m; l += op::width) {
@@ -189,7 +190,8 @@ template <int HS, class T, class Buf>
     typename op::vec d[3];
     for (int c = 0; c < 3; ++c) d[c] = op::sub(op::gather(valid, i, x[c]), op::gather(valid, j, x[c]));
     listed = compress_contacts<HS>(valid, i, j, k0 + l, d, op::gather(valid, i, r),
-                                   op::gather(valid, j, r), buf, listed, slots, l / op::width);
+                                   op::gather(valid, j, r), buf, listed, slots, l / op::width,
+                                   pair_index);
   }
   return listed;
 }
@@ -237,7 +239,7 @@ inline const double* pack_xyzr(const double* const (&x)[3], const double* r, std
 template <int HS, class Buf>
 [[gnu::always_inline]] inline std::size_t list_contacts_packed(
     const double* packed, const std::uint32_t* first, const std::uint32_t* second,
-    std::size_t k0, std::size_t m, Buf& buf, double* const* slots) noexcept {
+    std::size_t k0, std::size_t m, Buf& buf, double* const* slots, bool pair_index) noexcept {
   using op = avx512_ops<double>;
   const auto load8 = [](const std::uint32_t* p) {
     return _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p));
@@ -258,7 +260,7 @@ template <int HS, class Buf>
     load_xyzr8(packed, si, xj, yj, zj, rj);
     const __m512d d[3] = {_mm512_sub_pd(xi, xj), _mm512_sub_pd(yi, yj), _mm512_sub_pd(zi, zj)};
     listed = compress_contacts<HS>(valid, load8(fi), load8(si), k0 + l, d, ri, rj, buf, listed,
-                                   slots, l / 8);
+                                   slots, l / 8, pair_index);
   }
   return listed;
 }
