@@ -179,6 +179,34 @@ TEST_CASE("finite_state: states made non-finite between steps from outside") {
   }
 }
 
+TEST_CASE("finite_state's one-pass test: any NaN or infinity in any of the arrays, at any index") {
+  // 9 arrays (velocity, angular velocity, position) of every length up to 19, so that the
+  // vector body and every tail length are exercised; finite extremes must pass.
+  constexpr double big = std::numeric_limits<double>::max();
+  const double finite[] = {0.0, -0.0, big, -big, std::numeric_limits<double>::denorm_min(), 1e-300,
+                           -123.5};
+  const double bad[] = {std::numeric_limits<double>::quiet_NaN(),
+                        std::numeric_limits<double>::infinity(),
+                        -std::numeric_limits<double>::infinity()};
+  for (std::size_t n = 1; n <= 19; ++n) {
+    std::vector<std::vector<double>> data(9, std::vector<double>(n));
+    for (std::size_t k = 0; k < 9; ++k)
+      for (std::size_t i = 0; i < n; ++i) data[k][i] = finite[(3 * k + i) % 7];
+    const double* arrays[9];
+    for (std::size_t k = 0; k < 9; ++k) arrays[k] = data[k].data();
+    CHECK(peendem::detail::any_not_finite(arrays, n) == 0u);
+    for (std::size_t k = 0; k < 9; ++k)
+      for (std::size_t i = 0; i < n; ++i)
+        for (const double b : bad) {
+          const double kept = data[k][i];
+          data[k][i] = b;
+          INFO("n = ", n, ", array ", k, ", index ", i, ", value ", b);
+          CHECK(peendem::detail::any_not_finite(arrays, n) == 1u);
+          data[k][i] = kept;
+        }
+  }
+}
+
 TEST_CASE("tunnelling: a step far too long for the speed; overlap: the contact it overruns") {
   const double v = 100, dt = 2e-6;  // |v| dt = 0.2 mm = 0.69 R per step
   const auto make = [&](const V3& start, auto guard) {

@@ -86,11 +86,18 @@ std::string vector_text(const V& v) {
   return out.str();
 }
 
-/// 1 when any of the n values is NaN or infinite; branch-free (x - x is 0 only when finite).
-template <class T>
-unsigned any_not_finite(const T* x, std::size_t n) noexcept {
+/// 1 when any of the n values of any of the K arrays is NaN or infinite. One branch-free pass:
+/// x * 0 is (signed) zero only when x is finite, so the sum of the K products of an index is
+/// zero only when all K values are finite (the sum runs per index, so it vectorises across
+/// indices without reassociating anything).
+template <class T, std::size_t K>
+unsigned any_not_finite(const T* const (&arrays)[K], std::size_t n) noexcept {
   unsigned bad = 0;
-  for (std::size_t i = 0; i < n; ++i) bad |= unsigned(!(x[i] - x[i] == T(0)));
+  for (std::size_t i = 0; i < n; ++i) {
+    T zero_if_finite = arrays[0][i] * T(0);
+    for (std::size_t k = 1; k < K; ++k) zero_if_finite += arrays[k][i] * T(0);
+    bad |= unsigned(!(zero_if_finite == T(0)));
+  }
   return bad;
 }
 
@@ -105,12 +112,12 @@ struct FiniteStateGuard {
   void on_step(const Sim& sim) const {
     const auto& s = sim.particles();
     const std::size_t n = s.size();
-    unsigned bad = 0;
-    for (int c = 0; c < 3; ++c)
-      bad |= detail::any_not_finite(s.velocity.component(c), n) |
-             detail::any_not_finite(s.angular_velocity.component(c), n) |
-             detail::any_not_finite(s.position.component(c), n);
-    if (!bad) {
+    const T* const state[9] = {s.velocity.x(),         s.velocity.y(),
+                               s.velocity.z(),         s.angular_velocity.x(),
+                               s.angular_velocity.y(), s.angular_velocity.z(),
+                               s.position.x(),         s.position.y(),
+                               s.position.z()};
+    if (!detail::any_not_finite(state, n)) {
       check_ledger(sim);
       return;
     }
