@@ -48,9 +48,9 @@ TEST_CASE_TEMPLATE("batch and scalar loops agree over many chunks, particle coun
   const Law law{};
   const auto c = steel_coefficients<Law, T>();
   const T dt = T(1e-8);
-  // 203 and then 331 particles: neither a multiple of 8 or 16, so the flush's tail runs; the
+  // 229 and then 331 particles: neither a multiple of 8 or 16, so the flush's tail runs; the
   // second scene is larger, so the thread's buffers grow between calls.
-  for (const int n : {203, 331, 203}) {
+  for (const int n : {229, 331, 229}) {
     auto batch = random_scene<T>(n, unsigned(n), 4.4e-3);
     auto scalar = batch;
     REQUIRE(batch.first.size() > 3 * detail::pair_chunk);  // several chunks, and a partial one
