@@ -100,6 +100,14 @@ concept HasSoaOutputs = requires(const A& a) {
   { a.soa_outputs() } -> std::same_as<SoaOutputs<typename A::scalar_type>>;
 };
 
+/// The number of particles of a ParticleAccess that knows it (optional `size()`): every pair
+/// index must be below it. Lets the AVX-512 loop size its per-particle rows without a pass over
+/// the pair list.
+template <class A>
+concept HasParticleCount = requires(const A& a) {
+  { a.size() } -> std::convertible_to<std::size_t>;
+};
+
 /// ParticleStore as a ParticleAccess (pointers taken at construction: do not add or remove
 /// particles while it is in use).
 template <class T>
@@ -112,7 +120,10 @@ public:
         w_{s.angular_velocity.x(), s.angular_velocity.y(), s.angular_velocity.z()},
         f_{s.force.x(), s.force.y(), s.force.z()},
         t_{s.torque.x(), s.torque.y(), s.torque.z()},
-        r_(s.radius()) {}
+        r_(s.radius()), n_(s.size()) {}
+
+  /// Particles in the store (HasParticleCount).
+  std::size_t size() const noexcept { return n_; }
 
   Vec3<T> position(std::size_t i) const noexcept { return {x_[0][i], x_[1][i], x_[2][i]}; }
   Vec3<T> velocity(std::size_t i) const noexcept { return {v_[0][i], v_[1][i], v_[2][i]}; }
@@ -140,6 +151,7 @@ private:
   T* f_[3];
   T* t_[3];
   const T* r_;
+  std::size_t n_;
 };
 
 /// One number per particle at `base + i * stride_bytes`.
@@ -849,8 +861,10 @@ void add_pair_forces(const Law& law, const ContactCoefficients<T>& coefficients,
   std::size_t bound = 0;  // particles the list reaches (0: not needed)
 #if PEENDEM_AVX512_LISTING
   // The AVX-512 loop over unit-stride arrays sums per particle in rows (PackedAccumulator).
-  if constexpr (detail::vector_listing<Lanes, T, Access> && std::is_same_v<T, double>)
-    bound = detail::index_bound(pairs);
+  if constexpr (detail::vector_listing<Lanes, T, Access> && std::is_same_v<T, double>) {
+    if constexpr (HasParticleCount<Access>) bound = pairs.size > 0 ? std::size_t(p.size()) : 0;
+    else bound = detail::index_bound(pairs);
+  }
   if constexpr (detail::vector_listing<Lanes, T, Access> && std::is_same_v<T, double> &&
                 HasSoaOutputs<Access>)
     if (pairs.stride == 1 && bound <= detail::packed_rows_limit) {
