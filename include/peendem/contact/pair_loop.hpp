@@ -607,6 +607,16 @@ inline std::size_t index_bound(const PairList& pairs) noexcept {
   return pairs.size > 0 ? std::size_t(top) + 1 : 0;
 }
 
+/// An upper bound of the particle indices in the list: the access's particle count when it
+/// has one (HasParticleCount), else one past the largest index found in the list.
+template <class Access>
+std::size_t particle_bound(const Access& particles, const PairList& pairs) noexcept {
+  if constexpr (HasParticleCount<Access>)
+    return pairs.size > 0 ? std::size_t(particles.size()) : 0;
+  else
+    return index_bound(pairs);
+}
+
 template <class Lanes, class Law, class T, class Access, class H, class Emit>
 void pair_loop(const Law& law, const ContactCoefficients<T>& coefficients, const Access& particles,
                const PairList& pairs, H* history, T dt, Emit&& emit, std::size_t bound = 0,
@@ -638,7 +648,7 @@ void pair_loop(const Law& law, const ContactCoefficients<T>& coefficients, const
   if constexpr (vectorised && std::is_same_v<T, double>)
     if (listing && pairs.size > 0) {
       const SoaArrays<T> a = particles.soa();
-      const std::size_t n = bound > 0 ? bound : index_bound(pairs);
+      const std::size_t n = bound > 0 ? bound : particle_bound(particles, pairs);
       packed = pack_xyzr(a.position, a.radius, n);
       if (n <= packed_rows_limit) {
         if constexpr (need::tangential)
@@ -861,10 +871,8 @@ void add_pair_forces(const Law& law, const ContactCoefficients<T>& coefficients,
   std::size_t bound = 0;  // particles the list reaches (0: not needed)
 #if PEENDEM_AVX512_LISTING
   // The AVX-512 loop over unit-stride arrays sums per particle in rows (PackedAccumulator).
-  if constexpr (detail::vector_listing<Lanes, T, Access> && std::is_same_v<T, double>) {
-    if constexpr (HasParticleCount<Access>) bound = pairs.size > 0 ? std::size_t(p.size()) : 0;
-    else bound = detail::index_bound(pairs);
-  }
+  if constexpr (detail::vector_listing<Lanes, T, Access> && std::is_same_v<T, double>)
+    bound = detail::particle_bound(p, pairs);
   if constexpr (detail::vector_listing<Lanes, T, Access> && std::is_same_v<T, double> &&
                 HasSoaOutputs<Access>)
     if (pairs.stride == 1 && bound <= detail::packed_rows_limit) {
