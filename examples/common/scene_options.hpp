@@ -62,6 +62,7 @@ friction = 0.3            # not given by the paper; our choice
 shots = 10000
 dt_fraction = 0.2         # of the Rayleigh time step
 multi_rate = 32           # fine steps per macro step for free shots; 0 = every shot every step
+ballistic_jumps = true    # multi-rate: active shots out of reach of everything skip fine steps
 target_stl = ""           # STL of the part (m; peened face through the origin, facing +z); "" = the 30 mm cube
 seed = 1
 no_shot_shot = false
@@ -76,6 +77,7 @@ struct Config {
   double cor = 0, shot_shot_cor = 0, friction = 0, dt_fraction = 0;
   std::int64_t shots = 0, seed = 0, multi_rate = 0;
   bool no_shot_shot = false, json = false;
+  bool ballistic_jumps = true;  ///< multi-rate stepping's jumps of the active shots (MultiRate)
   std::string out, target_stl;
 };
 
@@ -170,6 +172,7 @@ inline void apply_toml(const toml::table& table, Config& c, const std::string& s
     else if (key == "dt_fraction") c.dt_fraction = number_of(node, key);
     else if (key == "seed") c.seed = integer_of(node, key);
     else if (key == "multi_rate") c.multi_rate = integer_of(node, key);
+    else if (key == "ballistic_jumps") c.ballistic_jumps = bool_of(node, key);
     else if (key == "no_shot_shot") c.no_shot_shot = bool_of(node, key);
     else if (key == "out") c.out = string_of(node, key);
     else if (key == "target_stl") c.target_stl = string_of(node, key);
@@ -247,6 +250,10 @@ public:
                        "multi-rate stepping: fine steps per macro step, in which shots that "
                        "cannot touch anything fly ballistically (0 = off, else 2..100000)"),
         [](Config& c, const Config& f) { c.multi_rate = f.multi_rate; });
+    add(app.add_flag("--no-ballistic-jumps{false}", f.ballistic_jumps,
+                     "multi-rate stepping without ballistic jumps: the active shots take every "
+                     "fine step of a macro step, even out of reach of everything"),
+        [](Config& c, const Config& f) { c.ballistic_jumps = f.ballistic_jumps; });
     add(app.add_flag("--no-shot-shot", f.no_shot_shot, "no shot-shot contacts"),
         [](Config& c, const Config& f) { c.no_shot_shot = f.no_shot_shot; });
     add(app.add_option("--out", f.out, out_help), [](Config& c, const Config& f) { c.out = f.out; });
@@ -340,6 +347,7 @@ inline Scene build_scene(const Config& c) {
   settings.shot_shot_restitution = c.shot_shot_cor;
   settings.shot_limit = std::size_t(c.shots);
   settings.multi_rate.substeps = int(c.multi_rate);
+  settings.multi_rate.ballistic_jumps = c.ballistic_jumps;
   settings.influence_radius = c.shot_diameter;  // the paper's: one shot diameter
   // Around the nozzle exit: 2 mm (3.4 paper shot diameters), at least two shot diameters.
   const double margin = 0.5 * c.nozzle_diameter + std::max(2e-3, 2 * c.shot_diameter);
@@ -419,6 +427,7 @@ inline nlohmann::json settings_json(const Config& c, const Scene& scene) {
           {"time_step_s", s.time_step},
           {"seed", c.seed},
           {"multi_rate", c.multi_rate},
+          {"ballistic_jumps", c.ballistic_jumps},
           {"no_shot_shot", c.no_shot_shot},
           {"gravity", false},
           {"contact_law", "Hertz-Mindlin, exact-restitution damping"},

@@ -35,6 +35,19 @@ if(PEENDEM_BUILD_TESTS)
   set_tests_properties(examples.shot_peening_no_shot_shot PROPERTIES
     PASS_REGULAR_EXPRESSION "\"fraction_impacts_ge_90pct_vi\":1\\.0.*\"mean_impact_velocity_m_s\":100\\.0,.*\"shot_target_collisions\":30,")
 endif()
+# The ballistic jumps of multi-rate stepping can be turned off (flag and TOML key), and the
+# summary says so; the key takes a boolean only.
+if(PEENDEM_BUILD_TESTS)
+  add_test(NAME examples.shot_peening_no_ballistic_jumps
+           COMMAND shot_peening --shots 50 --no-ballistic-jumps --json)
+  set_tests_properties(examples.shot_peening_no_ballistic_jumps PROPERTIES
+    PASS_REGULAR_EXPRESSION "\"ballistic_jumps\":false.*\"multi_rate\":32,")
+  file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/jumps_not_bool.toml "ballistic_jumps = 1\n")
+  add_test(NAME examples.shot_peening_jumps_not_bool
+           COMMAND shot_peening ${CMAKE_CURRENT_BINARY_DIR}/jumps_not_bool.toml --shots 5)
+  set_tests_properties(examples.shot_peening_jumps_not_bool PROPERTIES
+    PASS_REGULAR_EXPRESSION "ballistic_jumps: expected true or false, got integer")
+endif()
 # --out DIR --plots: coverage.csv, the coverage map and the gnuplot PNGs; the angle study script.
 if(PEENDEM_BUILD_TESTS)
   add_test(NAME examples.shot_peening_plots

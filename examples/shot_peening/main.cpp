@@ -163,7 +163,11 @@ int run(int argc, char** argv) {
               << (c.restitution == "fixed" ? " " + std::to_string(c.cor) : std::string())
               << ", shot-shot " << c.shot_shot_cor << (c.no_shot_shot ? " (off)" : "")
               << ", friction " << c.friction << ", dt " << settings.time_step << " s ("
-              << c.dt_fraction << " T_R), no gravity\n"
+              << c.dt_fraction << " T_R), "
+              << (c.multi_rate == 0 ? std::string("every shot every step")
+                                    : "multi-rate x" + std::to_string(c.multi_rate) +
+                                          (c.ballistic_jumps ? "" : " without ballistic jumps"))
+              << ", no gravity\n"
               << "shots emitted                 " << r.shots_emitted << '\n'
               << "shot-target collisions        " << r.shot_target << '\n'
               << "shot-shot collisions          " << r.shot_shot << '\n'

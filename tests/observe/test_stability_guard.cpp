@@ -390,3 +390,35 @@ TEST_CASE("the paper's scene runs clean under every guard, with the same log as 
     CHECK(guarded.size() > 100 * paper_shots / 2);  // it did log impacts
   }
 }
+
+/// The little of a scene EnergyGrowthGuard reads, with the step count set by the test: a
+/// multi-rate scene's observers see steps that skip ahead (a ballistic jump).
+struct SkippingScene {
+  std::uint64_t step = 0;
+  double kinetic = 0;
+  EnergyLedger<double> ledger;
+  ParticleStore<double> store;
+  [[nodiscard]] std::uint64_t steps() const { return step; }
+  [[nodiscard]] double time() const { return 1e-7 * double(step); }
+  [[nodiscard]] const EnergyLedger<double>& energy() const { return ledger; }
+  [[nodiscard]] double kinetic_energy() const { return kinetic; }
+  [[nodiscard]] const ParticleStore<double>& particles() const { return store; }
+};
+
+TEST_CASE("energy_growth: checked once per interval even when the steps seen skip its multiples") {
+  const EnergyGrowthGuard<double> guard(1e-2, 64);
+  SkippingScene scene;
+  scene.ledger.emitted = 1.0;
+  const auto message_at = [&](std::uint64_t step, double kinetic) {
+    scene.step = step, scene.kinetic = kinetic;
+    return guard_message([&] { guard.on_step(scene); });
+  };
+  CHECK(message_at(40, 2.0).empty());   // before the first multiple of 64: no check yet
+  CHECK(message_at(70, 1.0).empty());   // past 64: checked, balanced
+  CHECK(message_at(100, 2.0).empty());  // the interval 64..127 was checked already
+  const std::string m = message_at(130, 2.0);  // a jump from 100 over 128: checked at 130
+  CAPTURE(m);
+  CHECK(contains(m, "'energy_growth': shot none (no shot in the scene), step 130,"));
+  CHECK(number_after(m, "kinetic energy = ") == 2.0);
+  CHECK(message_at(192, 1.0).empty());  // the next multiple, hit exactly: balanced again
+}

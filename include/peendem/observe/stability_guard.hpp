@@ -292,7 +292,8 @@ private:
   T max_overlap_fraction_;
 };
 
-/// Kinetic energy the scene cannot have, checked every check_every_steps steps:
+/// Kinetic energy the scene cannot have, checked once per check_every_steps steps (at the first
+/// step seen at or past each multiple):
 ///  - contacts that made energy: KE > emitted - removed + gravity work + relative_tolerance *
 ///    emitted. With dissipative contacts, KE - (emitted - removed + gravity work) is the contact
 ///    work, <= 0 but for the explicit scheme's error on nearly elastic contacts (3e-7 of the
@@ -322,9 +323,13 @@ public:
   [[nodiscard]] T unbooked_tolerance() const noexcept { return unbooked_tolerance_; }
   [[nodiscard]] std::uint64_t check_every_steps() const noexcept { return check_every_steps_; }
 
+  /// Checks at the first step seen at or past each multiple of check_every_steps: a ballistic
+  /// jump of multi-rate stepping may pass over the multiple itself.
   template <class Sim>
   void on_step(const Sim& sim) const {
-    if (sim.steps() % check_every_steps_ != 0) return;
+    const std::uint64_t block = sim.steps() / check_every_steps_;
+    if (block == checked_block_) return;
+    checked_block_ = block;
     const auto& ledger = sim.energy();
     const T kinetic = sim.kinetic_energy();
     const T budget = ledger.emitted - ledger.removed + ledger.gravity_work;
@@ -360,6 +365,7 @@ private:
   T relative_tolerance_;
   T unbooked_tolerance_;
   std::uint64_t check_every_steps_;
+  mutable std::uint64_t checked_block_ = 0;  ///< steps / check_every_steps at the last check
 };
 
 /// Several guards as one observer, run in the order given. Put FiniteStateGuard first (a NaN
