@@ -401,9 +401,14 @@ decltype(auto) with_scene_policies(const Config& c, const Scene& scene, F&& f) {
   // One shot diameter: the pair list is rebuilt about every 50 fixed steps at 100 m/s instead of
   // every 6 (a quarter radius), and the pairs found are the same (README "Full scene").
   const double skin = 2.0 * scene.shot_radius;
-  ChosenRestitution restitution{HardeningCurve<double>{}};
-  if (c.restitution == "fixed") restitution.model = FixedRestitution<double>(c.cor);
-  if (c.restitution == "table") restitution.model = ImpactCountTable<double>{};
+  // Constructed as the chosen model, not assigned over another: GCC 12 misreads the variant's
+  // assignment over a HardeningCurve as freeing a non-heap pointer (-Wfree-nonheap-object).
+  const auto chosen = [&]() -> ChosenRestitution {
+    if (c.restitution == "fixed") return {FixedRestitution<double>(c.cor)};
+    if (c.restitution == "table") return {ImpactCountTable<double>{}};
+    return {HardeningCurve<double>{}};
+  };
+  ChosenRestitution restitution = chosen();
   if (c.no_shot_shot) return f(restitution, NoPairs{});
   return f(restitution, HashedCellList<double>(skin));
 }
