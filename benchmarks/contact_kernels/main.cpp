@@ -16,6 +16,7 @@
 #include <ctime>
 #include <cmath>
 #include <map>
+#include <utility>
 #include <memory>
 #include <numeric>
 #include <random>
@@ -138,15 +139,20 @@ struct Scene {
   PairList pairs() const { return {first.data(), second.data(), first.size()}; }
 };
 
+/// Which packing a benchmark runs on (packing.hpp): the standard one (39 % of candidates in
+/// contact) or the one with exactly a third in contact, the fraction issue 4's reference states.
+enum class PackingKind { standard, third };
+
 /// Steel shots of 1 mm diameter, random velocities (|v_c| <= 1 m/s) and spins (<= 100 rad/s).
 template <class T>
-Scene<T>& scene(std::size_t n) {
-  static std::map<std::size_t, std::unique_ptr<Scene<T>>> cache;
-  auto& slot = cache[n];
+Scene<T>& scene(std::size_t n, PackingKind kind = PackingKind::standard) {
+  static std::map<std::pair<std::size_t, PackingKind>, std::unique_ptr<Scene<T>>> cache;
+  auto& slot = cache[{n, kind}];
   if (slot) return *slot;
   slot = std::make_unique<Scene<T>>();
   Scene<T>& s = *slot;
-  const auto packing = contact_bench::dense_random_packing(n);
+  const auto packing = kind == PackingKind::third ? contact_bench::reference_third_packing(n)
+                                                  : contact_bench::dense_random_packing(n);
   const auto steel = Material<double>::steel();
   std::mt19937_64 rng(42);
   std::uniform_real_distribution<double> u(-1, 1);
@@ -222,8 +228,8 @@ void set_counters(benchmark::State& state, const Scene<T>& s, const KernelCost& 
 
 template <class Law, class Lanes, class T>
 void run_law(benchmark::State& state, const ContactCoefficients<T> Scene<T>::*coefficients,
-             const KernelCost& cost) {
-  auto& s = scene<T>(std::size_t(state.range(0)));
+             const KernelCost& cost, PackingKind kind = PackingKind::standard) {
+  auto& s = scene<T>(std::size_t(state.range(0)), kind);
   const Law law{};
   pair_history_t<Law, T> history(s.first.size());
   const T dt = T(1e-8);
@@ -264,6 +270,26 @@ void BM_hertz_mindlin_scalar(benchmark::State& st) {
 template <class T>
 void BM_hertz_mindlin_simd(benchmark::State& st) {
   run_law<HertzMindlinTsuji, simd_lanes<>, T>(st, &Scene<T>::mindlin, mindlin_cost);
+}
+
+/// The same kernels on the packing with a third of the candidates in contact (PackingKind).
+template <class T>
+void BM_hertz_tsuji_third_scalar(benchmark::State& st) {
+  run_law<HertzTsuji, scalar_lanes, T>(st, &Scene<T>::tsuji, tsuji_cost, PackingKind::third);
+}
+template <class T>
+void BM_hertz_tsuji_third_simd(benchmark::State& st) {
+  run_law<HertzTsuji, simd_lanes<>, T>(st, &Scene<T>::tsuji, tsuji_cost, PackingKind::third);
+}
+template <class T>
+void BM_hertz_mindlin_third_scalar(benchmark::State& st) {
+  run_law<HertzMindlinTsuji, scalar_lanes, T>(st, &Scene<T>::mindlin, mindlin_cost,
+                                              PackingKind::third);
+}
+template <class T>
+void BM_hertz_mindlin_third_simd(benchmark::State& st) {
+  run_law<HertzMindlinTsuji, simd_lanes<>, T>(st, &Scene<T>::mindlin, mindlin_cost,
+                                              PackingKind::third);
 }
 
 /// The plain scalar loop over the same pairs, for an honest SIMD/scalar ratio: one pair at a
@@ -486,6 +512,10 @@ BENCHMARK_TEMPLATE(BM_hertz_tsuji_simd_hwgather, float)->Arg(10000)->Arg(100000)
 BENCHMARK_TEMPLATE(BM_hertz_mindlin_simd_hwgather, double)->Arg(10000)->Arg(100000);
 BENCHMARK_TEMPLATE(BM_hertz_tsuji_simd_buffered, double)->Arg(10000)->Arg(100000);
 BENCHMARK_TEMPLATE(BM_hertz_tsuji_simd_shuffled, double)->Arg(10000)->Arg(100000);
+BENCHMARK_TEMPLATE(BM_hertz_tsuji_third_scalar, double)->Arg(10000)->Arg(100000);
+BENCHMARK_TEMPLATE(BM_hertz_tsuji_third_simd, double)->Arg(10000)->Arg(100000);
+BENCHMARK_TEMPLATE(BM_hertz_mindlin_third_scalar, double)->Arg(10000)->Arg(100000);
+BENCHMARK_TEMPLATE(BM_hertz_mindlin_third_simd, double)->Arg(10000)->Arg(100000);
 
 }  // namespace
 

@@ -4,6 +4,8 @@
 // a/2 * [0.955, 1.075]. Candidates: |x_i - x_j| < r_i + r_j + skin, skin = 0.47 a (a Verlet
 // list reaching into the second lattice shell). This gives about 8 candidate pairs and 6 contacts
 // (3 contact pairs) per particle, 39 % of candidates in contact, as in issue 4's reference.
+// reference_third_packing: radii 1.5 % smaller and skin 0.50 a, 7.9 candidates per particle and
+// exactly a third of them in contact at 1e4 (the reference's stated fraction).
 #pragma once
 
 #include <algorithm>
@@ -20,7 +22,9 @@ struct Packing {
   std::size_t contacts = 0;                  ///< pairs with r_i + r_j > |x_i - x_j|
 };
 
-inline Packing dense_random_packing(std::size_t n, double spacing = 1e-3, unsigned seed = 1) {
+/// radius_scale multiplies every radius; skin_fraction is the skin in units of a.
+inline Packing dense_random_packing(std::size_t n, double spacing = 1e-3, unsigned seed = 1,
+                                    double radius_scale = 1.0, double skin_fraction = 0.47) {
   Packing p;
   const double a = spacing, cube = a * std::sqrt(2.0);  // FCC cube edge for NN distance a
   std::size_t cells = 1;
@@ -41,10 +45,10 @@ inline Packing dense_random_packing(std::size_t n, double spacing = 1e-3, unsign
           p.x.push_back(cube * (double(ix) + basis[b][0]) + 0.12 * a * d[0]);
           p.y.push_back(cube * (double(iy) + basis[b][1]) + 0.12 * a * d[1]);
           p.z.push_back(cube * (double(iz) + basis[b][2]) + 0.12 * a * d[2]);
-          p.radius.push_back(0.5 * a * (0.955 + 0.12 * v(rng)));
+          p.radius.push_back(radius_scale * (0.5 * a * (0.955 + 0.12 * v(rng))));
         }
   // Uniform grid, cell >= 2 r_max + skin: every candidate lies in the 27 cells around.
-  const double skin = 0.47 * a;
+  const double skin = skin_fraction * a;
   const double rmax = *std::max_element(p.radius.begin(), p.radius.end());
   const double h = 2 * rmax + skin;
   const double lo = -a;  // jitter may move sites slightly below 0
@@ -86,6 +90,11 @@ inline Packing dense_random_packing(std::size_t n, double spacing = 1e-3, unsign
     for (std::uint32_t j : mine) p.first.push_back(std::uint32_t(i)), p.second.push_back(j);
   }
   return p;
+}
+
+/// The packing with a third of the candidates in contact (see the header).
+inline Packing reference_third_packing(std::size_t n) {
+  return dense_random_packing(n, 1e-3, 1, 0.985, 0.50);
 }
 
 }  // namespace contact_bench
