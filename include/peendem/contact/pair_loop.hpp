@@ -506,6 +506,12 @@ PEENDEM_PAIR_INLINE void opaque(std::size_t& l) noexcept {
 inline constexpr std::size_t pair_chunk = 512;
 /// Room past the listed contacts for the padding lanes of the last block (the widest batch).
 inline constexpr std::size_t lane_pad = 64;
+/// With a tangential law, pass 2 runs the law on this many blocks before handing their results
+/// on (emit) in one go, instead of each block's right after it: the accumulation's
+/// read-modify-writes of particle rows (an i-major list revisits a particle in the next block)
+/// then no longer sit in the law's loop. Hertz-Mindlin at 1e4 ran 6-9 % faster with 8 (the whole
+/// chunk, 16 and 32 no faster than 8); Hertz + Tsuji did not gain and keeps emitting per block.
+inline constexpr std::size_t tangential_emit_group = 8;
 
 /// The listed contacts of one chunk as unit-stride lane buffers (structure of arrays), filled by
 /// scalar loads in pass 1b and read by aligned batch loads in pass 2. Arrays a law does not need
@@ -591,9 +597,10 @@ PEENDEM_PAIR_INLINE void fill_motion_lanes(const Access& particles, Buf& buf, st
 ///     zero radius at zero distance (no contact, finite); the chunk's history is then zeroed,
 ///     which resets the candidates not in contact;
 ///  2. the law on the listed pairs, W at a time from aligned loads, every lane a contact,
-///     handing each block's results to `emit(first, second, pair, count, out)` (pair =
-///     positions in the candidate list; not filled by the AVX-512 listing when pair_index is
-///     false); the contacts' history written back after the chunk.
+///     handing each block's results to `emit(first, second, pair, count, out)` in block order
+///     (pair = positions in the candidate list; not filled by the AVX-512 listing when
+///     pair_index is false), with a tangential law tangential_emit_group blocks at a time; the
+///     contacts' history written back after the chunk.
 /// Up to this many particles the AVX-512 loop keeps velocities, spins and force sums in
 /// per-particle rows (detail/avx512_passes.hpp); beyond, the rows outgrow the caches and the
 /// extra passes over them cost more than they save (measured at 1e6 particles).
@@ -631,10 +638,11 @@ void pair_loop(const Law& law, const ContactCoefficients<T>& coefficients, const
   constexpr bool hardware = W > 1 && Gather == gather_mode::hardware && HasSoaArrays<Access>;
   const ContactCoefficients<S> c = broadcast<S>(coefficients);
   const S dt_lanes(dt);
-  BlockOutput<T, W> out;
+  constexpr std::size_t group = W > 1 && need::tangential ? tangential_emit_group : 1;
+  BlockOutput<T, W> outs[group];  // the results of the blocks not yet emitted
   if constexpr (!law_needs<Law>::tangential)
     for (int q = 0; q < 3; ++q)
-      for (std::size_t l = 0; l < W; ++l) out.torque_i[q][l] = out.torque_j[q][l] = T(0);
+      for (std::size_t l = 0; l < W; ++l) outs[0].torque_i[q][l] = outs[0].torque_j[q][l] = T(0);
   ChunkLanes<T, need, HS> buf;
   alignas(64) std::uint32_t sel[pair_chunk];
   alignas(64) std::uint8_t touching[pair_chunk];
@@ -725,7 +733,7 @@ void pair_loop(const Law& law, const ContactCoefficients<T>& coefficients, const
     }
     // Pass 2: the law, W listed contacts at a time.
     for (std::size_t b = 0; b < padded; b += W) {
-      const std::size_t count = listed - b < W ? listed - b : W;
+      BlockOutput<T, W>& out = outs[b / W % group];
       auto lanes = load_relative<S, need>(buf, b);
       if constexpr (hardware)
         gather_motion<S, need>(particles.soa(), buf.first + b, buf.second + b, lanes);
@@ -752,7 +760,10 @@ void pair_loop(const Law& law, const ContactCoefficients<T>& coefficients, const
         slots::to_slots(h, s);
         for (int q = 0; q < HS; ++q) lane_io<S>::store(buf.history[q] + b, s[q]);
       }
-      emit(buf.first + b, buf.second + b, buf.pair + b, count, out);
+      if (b / W % group == group - 1 || b + W == padded)  // the group's last block: emit it all
+        for (std::size_t e = b / W / group * group * W; e <= b; e += W)
+          emit(buf.first + e, buf.second + e, buf.pair + e, listed - e < W ? listed - e : W,
+               outs[e / W % group]);
     }
 #if PEENDEM_AVX512_LISTING
     if constexpr (vectorised && HS > 0)
