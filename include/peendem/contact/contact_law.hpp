@@ -16,6 +16,8 @@
 #include "peendem/core/effective.hpp"
 #include "peendem/core/lanes.hpp"
 
+PEENDEM_INTRINSIC_WARNINGS_OFF
+
 namespace peendem {
 
 /// Per-pair constants of a contact, fixed when the contact starts (the CoR is fixed then).
@@ -117,3 +119,5 @@ using HertzMindlinTsuji = ContactLaw<HertzNormal, TsujiDamping, MindlinTangentia
 using HertzMindlinExact = ContactLaw<HertzNormal, ExactRestitution, MindlinTangential>;
 
 }  // namespace peendem
+
+PEENDEM_INTRINSIC_WARNINGS_ON

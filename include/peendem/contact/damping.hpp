@@ -7,6 +7,9 @@
 
 #include "peendem/contact/restitution_map.hpp"
 #include "peendem/core/error.hpp"
+#include "peendem/core/lanes.hpp"
+
+PEENDEM_INTRINSIC_WARNINGS_OFF
 
 namespace peendem {
 
@@ -57,3 +60,5 @@ struct ExactRestitution {
 };
 
 }  // namespace peendem
+
+PEENDEM_INTRINSIC_WARNINGS_ON

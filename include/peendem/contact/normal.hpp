@@ -12,6 +12,9 @@
 
 #include "peendem/core/effective.hpp"
 #include "peendem/core/error.hpp"
+#include "peendem/core/lanes.hpp"
+
+PEENDEM_INTRINSIC_WARNINGS_OFF
 
 namespace peendem {
 
@@ -80,3 +83,5 @@ struct LinearNormal {
 };
 
 }  // namespace peendem
+
+PEENDEM_INTRINSIC_WARNINGS_ON

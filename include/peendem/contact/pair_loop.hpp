@@ -40,13 +40,7 @@
 #include "peendem/core/lanes.hpp"
 #include "peendem/core/particles.hpp"
 
-// GCC 12 flags its own _mm512_sqrt_pd (an intentionally undefined pass-through operand) as
-// uninitialised when inlined here; the warning is spurious.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wuninitialized"
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#endif
+PEENDEM_INTRINSIC_WARNINGS_OFF  // (core/lanes.hpp)
 
 // The hot helpers must be inlined into the loop (batches kept in registers); GCC's heuristics
 // otherwise outline some of them and pass batches through memory.
@@ -969,6 +963,4 @@ void accumulate_pair_forces(const PairList& pairs, const PairForces<T>& forces,
 
 #undef PEENDEM_PAIR_INLINE
 
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic pop
-#endif
+PEENDEM_INTRINSIC_WARNINGS_ON

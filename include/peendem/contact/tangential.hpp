@@ -5,6 +5,8 @@
 
 #include "peendem/core/lanes.hpp"
 
+PEENDEM_INTRINSIC_WARNINGS_OFF
+
 namespace peendem {
 
 /// Tangential inputs of one contact (all lanes of a batch at once when S is a batch).
@@ -80,3 +82,5 @@ struct MindlinTangential {
 };
 
 }  // namespace peendem
+
+PEENDEM_INTRINSIC_WARNINGS_ON

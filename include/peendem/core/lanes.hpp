@@ -5,6 +5,20 @@
 #include <cmath>
 #include <type_traits>
 
+// GCC 12 flags its own AVX-512 intrinsics (_mm512_sqrt_pd, _mm512_max_pd: an intentionally
+// undefined pass-through operand) as uninitialised when they are inlined through a law's formula
+// into a batch loop; the warning is spurious. The headers that write formulas over batches wrap
+// themselves in these (a user's code that inlines them then gets no warning either).
+#if defined(__GNUC__) && !defined(__clang__)
+#define PEENDEM_INTRINSIC_WARNINGS_OFF                               \
+  _Pragma("GCC diagnostic push") _Pragma("GCC diagnostic ignored \"-Wuninitialized\"") \
+      _Pragma("GCC diagnostic ignored \"-Wmaybe-uninitialized\"")
+#define PEENDEM_INTRINSIC_WARNINGS_ON _Pragma("GCC diagnostic pop")
+#else
+#define PEENDEM_INTRINSIC_WARNINGS_OFF
+#define PEENDEM_INTRINSIC_WARNINGS_ON
+#endif
+
 namespace peendem {
 
 template <class S>
