@@ -496,7 +496,8 @@ PEENDEM_PAIR_INLINE void opaque(std::size_t& l) noexcept {
 /// Candidate pairs per chunk of the loop. The lanes a chunk lists (about 40 % of it in a dense
 /// packing) stay in L1; each chunk pads its last block, so longer chunks waste fewer lanes: 512
 /// ran 3 % faster than 256 (Hertz + Tsuji and Hertz-Mindlin at 1e4, double), 1024 no faster.
-/// The lane buffers live on the stack: about 85 KB for Hertz-Mindlin in double.
+/// The lane buffers live on the stack: about 85 KB for Hertz-Mindlin in double (and 4.6 KB for
+/// the results of the blocks not yet emitted, tangential_emit_group).
 inline constexpr std::size_t pair_chunk = 512;
 /// Room past the listed contacts for the padding lanes of the last block (the widest batch).
 inline constexpr std::size_t lane_pad = 64;
