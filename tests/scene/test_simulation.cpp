@@ -3,11 +3,13 @@
 // policies.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <sstream>
 #include <string>
 #include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "peendem/contact/contact_law.hpp"
@@ -154,6 +156,44 @@ TEST_CASE("a Box target: a shot on a side face rebounds along that face's normal
   CHECK(log[0].tangential_speed == 0);
   CHECK(log[0].rebound_velocity.x() / v == doctest::Approx(e).epsilon(3e-3));
   CHECK(std::abs(log[0].rebound_velocity.z()) <= 1e-12 * v);
+}
+
+TEST_CASE("a Box target: shots on all five open faces at once, far shots between them") {
+  // More shots than a batch has lanes, so the near-wall pass runs as batches and a tail: each
+  // face's shot sits at a different lane, with shots far from the cube around it.
+  const double v = 50, e = 0.6;
+  const double dt = hertz_contact_duration(steel_on_steel_wall(), v) / 200;
+  auto settings = single_shot_settings(dt);
+  settings.target = Box<double>(V3(-15e-3, -15e-3, -30e-3), V3(15e-3, 15e-3, 0));
+  settings.domain_lower = V3(-0.1, -0.1, -0.1);
+  settings.domain_upper = V3(0.1, 0.1, 0.1);
+  const double off = shot_radius + 1e-6;
+  const std::vector<std::pair<V3, V3>> faces = {  // start, unit velocity
+      {V3(15e-3 + off, 2e-3, -10e-3), V3(-1, 0, 0)}, {V3(-15e-3 - off, -3e-3, -5e-3), V3(1, 0, 0)},
+      {V3(4e-3, 15e-3 + off, -20e-3), V3(0, -1, 0)}, {V3(-1e-3, -15e-3 - off, -8e-3), V3(0, 1, 0)},
+      {V3(5e-3, -6e-3, off), V3(0, 0, -1)}};
+  std::vector<ScheduledShot<double>> shots;
+  for (std::size_t k = 0; k < 17; ++k) {
+    if (k % 3 == 1 && k / 3 < faces.size()) {
+      shots.push_back(shot_at(faces[k / 3].first, v * faces[k / 3].second));
+    } else {  // far above the top face, flying away from it
+      shots.push_back(shot_at(V3(-12e-3 + 1.5e-3 * double(k), 0, 40e-3), V3(0, 0, 1)));
+    }
+  }
+  settings.shot_limit = shots.size();
+  Simulation sim(settings, HertzExact{}, FixedRestitution<double>(e), NoPairs{},
+                 ShotList<double>(std::move(shots)), ImpactLog<double>{});
+  sim.run({.steps = 4000});
+  const auto& log = sim.observer<ImpactLog<double>>().records();
+  REQUIRE(log.size() == faces.size());
+  for (const auto& [start, dir] : faces) {
+    const auto hit = std::find_if(log.begin(), log.end(), [&](const auto& r) {
+      return (r.point - (start + off * dir)).norm() < 1e-9;
+    });
+    REQUIRE(hit != log.end());
+    CHECK(hit->normal_speed == doctest::Approx(v).epsilon(1e-12));
+    CHECK(-hit->rebound_velocity.dot(dir) / v == doctest::Approx(e).epsilon(3e-3));
+  }
 }
 
 TEST_CASE("two shots head-on: one collision, the shot-shot CoR, momentum conserved") {

@@ -37,9 +37,7 @@
 
 #include <Eigen/Core>
 #include <algorithm>
-#include <bit>
 #include <cmath>
-#include <cstring>
 #include <cstddef>
 #include <cstdint>
 #include <limits>
@@ -50,6 +48,7 @@
 #include <utility>
 #include <variant>
 #include <vector>
+#include <xsimd/xsimd.hpp>
 
 #include "peendem/contact/contact_law.hpp"
 #include "peendem/core/detail/flat_map.hpp"
@@ -644,8 +643,10 @@ private:
   /// from below on the gap (exact for Box and Plane, the signed distance for a Rectangle, which
   /// a point beyond its border only exceeds), |v| bounded by |vx| + |vy| + |vz|, and a relative
   /// margin of 1024 eps that dwarfs the few-eps rounding of either computation; a NaN lists
-  /// the shot. Other walls list every shot. One vectorised pass sets a byte per shot, a second
-  /// collects the set bytes eight at a time (most words are zero: most shots are far).
+  /// the shot. Other walls list every shot. One pass of xsimd batches (the tail as scalars,
+  /// the same formula) sets a flag (1 or 0, as a T) per shot, a second collects the set flags,
+  /// skipping groups of eight that are all zero (most shots are far). Written as plain loops,
+  /// GCC 12 kept the selects as branches and did not vectorise the pass for AVX2.
   template <class Wall>
   std::size_t list_near_wall(const Wall& wall) {
     const std::size_t n = store_.size();
@@ -658,50 +659,59 @@ private:
     } else {
       const std::size_t words = (n + 7) / 8;
       near_flag_.resize(8 * words);
-      unsigned char* flag = near_flag_.data();
-      for (std::size_t i = n; i < 8 * words; ++i) flag[i] = 0;
+      T* flag = near_flag_.data();
+      for (std::size_t i = n; i < 8 * words; ++i) flag[i] = T(0);
       const T two_dt = T(2) * settings_.time_step;
       const T margin = T(1024) * std::numeric_limits<T>::epsilon();
       const T *x = store_.position.x(), *y = store_.position.y(), *z = store_.position.z();
       const T *vx = store_.velocity.x(), *vy = store_.velocity.y(), *vz = store_.velocity.z();
       const T* r = store_.radius();
-      if constexpr (std::is_same_v<Wall, Box<T>>) {
-        const T lo0 = wall.min_corner()[0], lo1 = wall.min_corner()[1], lo2 = wall.min_corner()[2];
-        const T hi0 = wall.max_corner()[0], hi1 = wall.max_corner()[1], hi2 = wall.max_corner()[2];
-        const T keep_fraction = T(1) - margin;
-        // Distance beyond the box along one axis, 0 within (maxsd order: NaN stays NaN).
-        const auto beyond = [](T below, T above) {
-          const T d = below > above ? below : above;
-          return T(0) > d ? T(0) : d;
+      Vector3 lo, hi;  // Box: its corners; Plane, Rectangle: a point and the normal
+      if constexpr (std::is_same_v<Wall, Box<T>>) lo = wall.min_corner(), hi = wall.max_corner();
+      else if constexpr (std::is_same_v<Wall, Plane<T>>) lo = wall.point(), hi = wall.normal();
+      else lo = wall.centre(), hi = wall.normal();
+      // Shots i .. i + lanes of S (xsimd::batch<T> or T).
+      const auto flag_shots = [&]<class S>(std::size_t i) {
+        using std::abs;
+        const auto load = [i](const T* p) {
+          if constexpr (std::is_same_v<S, T>) return p[i];
+          else return S::load_unaligned(p + i);
         };
-        for (std::size_t i = 0; i < n; ++i) {
-          const T dx = beyond(lo0 - x[i], x[i] - hi0);
-          const T dy = beyond(lo1 - y[i], y[i] - hi1);
-          const T dz = beyond(lo2 - z[i], z[i] - hi2);
-          const T reach = r[i] + two_dt * (std::abs(vx[i]) + std::abs(vy[i]) + std::abs(vz[i]));
-          flag[i] = !((dx * dx + dy * dy + dz * dz) * keep_fraction > reach * reach);
+        const S xi = load(x), yi = load(y), zi = load(z);
+        const S reach = load(r) + two_dt * (abs(load(vx)) + abs(load(vy)) + abs(load(vz)));
+        S near;
+        if constexpr (std::is_same_v<Wall, Box<T>>) {
+          // Distance beyond the box along one axis, 0 within (select order: NaN stays NaN).
+          const auto beyond = [](const S& below, const S& above) {
+            const S d = select(below > above, below, above);
+            return select(S(T(0)) > d, S(T(0)), d);
+          };
+          const S dx = beyond(lo[0] - xi, xi - hi[0]);
+          const S dy = beyond(lo[1] - yi, yi - hi[1]);
+          const S dz = beyond(lo[2] - zi, zi - hi[2]);
+          near = select((dx * dx + dy * dy + dz * dz) * (T(1) - margin) > reach * reach, S(T(0)),
+                        S(T(1)));
+        } else {
+          const S dx = xi - lo[0], dy = yi - lo[1], dz = zi - lo[2];
+          const S s = hi[0] * dx + hi[1] * dy + hi[2] * dz;
+          const S scale = abs(dx) + abs(dy) + abs(dz) + reach;
+          near = select(s - reach > margin * scale, S(T(0)), S(T(1)));
         }
-      } else {
-        Vector3 p, nrm;
-        if constexpr (std::is_same_v<Wall, Plane<T>>) p = wall.point(), nrm = wall.normal();
-        else p = wall.centre(), nrm = wall.normal();
-        const T p0 = p[0], p1 = p[1], p2 = p[2], n0 = nrm[0], n1 = nrm[1], n2 = nrm[2];
-        for (std::size_t i = 0; i < n; ++i) {
-          const T dx = x[i] - p0, dy = y[i] - p1, dz = z[i] - p2;
-          const T s = n0 * dx + n1 * dy + n2 * dz;
-          const T reach = r[i] + two_dt * (std::abs(vx[i]) + std::abs(vy[i]) + std::abs(vz[i]));
-          const T scale = std::abs(dx) + std::abs(dy) + std::abs(dz) + reach;
-          flag[i] = !(s - reach > margin * scale);
-        }
-      }
+        if constexpr (std::is_same_v<S, T>) flag[i] = near;
+        else near.store_unaligned(flag + i);
+      };
+      using B = xsimd::batch<T>;
+      std::size_t i = 0;
+      for (; i + B::size <= n; i += B::size) flag_shots.template operator()<B>(i);
+      for (; i < n; ++i) flag_shots.template operator()<T>(i);
       std::uint32_t* out = near_wall_.data();
       std::size_t count = 0;
       for (std::size_t w = 0; w < words; ++w) {
-        std::uint64_t bits;
-        std::memcpy(&bits, flag + 8 * w, 8);  // bytes 0 or 1: bit 8 k set for shot 8 w + k
-        while (bits) {
-          out[count++] = std::uint32_t(8 * w + std::size_t(std::countr_zero(bits)) / 8);
-          bits &= bits - 1;
+        const T* f = flag + 8 * w;
+        if (f[0] + f[1] + f[2] + f[3] + f[4] + f[5] + f[6] + f[7] == T(0)) continue;
+        for (std::size_t k = 0; k < 8; ++k) {
+          out[count] = std::uint32_t(8 * w + k);
+          count += f[k] != T(0);
         }
       }
       return count;
@@ -1528,7 +1538,7 @@ private:
   std::vector<unsigned char> crowded_;
   std::vector<WallContact<T>> wall_contacts_;  ///< of the shots in near_wall_ only
   std::vector<std::uint32_t> near_wall_;       ///< shots near an analytic wall, this step
-  std::vector<unsigned char> near_flag_;       ///< list_near_wall's scratch
+  std::vector<T> near_flag_;                   ///< list_near_wall's flags (1 or 0)
   std::size_t resolved_impacts_ = 0, aborted_resolved_ = 0;
   [[no_unique_address]] pair_contact_storage shot_{};
   std::vector<TargetKey> ended_target_;
