@@ -262,8 +262,7 @@ private:
   /// keeps the free ones in the ballistic store).
   void fine_step(bool emit_now) {
     const T dt = settings_.time_step;
-    kick(dt / 2);
-    drift(dt);
+    kick<true>(dt / 2);  // and drift(dt), in the same pass
     ++steps_;
     time_ = start_time_ + T(steps_) * dt;  // no drift of the clock over long runs
     follow_resolved_contacts();
@@ -446,7 +445,10 @@ private:
   }
   T kinetic_energy_of(std::size_t i) const noexcept { return kinetic_energy_of(store_, i); }
 
-  /// Books each contact's and gravity's share of this kick's kinetic-energy change, then kicks.
+  /// Books each contact's and gravity's share of this kick's kinetic-energy change, then kicks;
+  /// with `and_drift`, each shot also drifts by the step dt with its kicked velocity in the
+  /// same pass (the arithmetic of kick(h) then drift(dt)).
+  template <bool and_drift = false>
   void kick(T h) {
     const std::size_t n = store_.size();
     const auto v_bar = [&](std::uint32_t i) {
@@ -485,6 +487,8 @@ private:
     const T *tx = store_.torque.x(), *ty = store_.torque.y(), *tz = store_.torque.z();
     const T* m = store_.mass();
     const T* inv_i = store_.inverse_inertia();
+    T *x = store_.position.x(), *y = store_.position.y(), *z = store_.position.z();
+    const T dt = settings_.time_step;
 #if defined(__clang__)
 #pragma clang loop vectorize(assume_safety)
 #elif defined(__GNUC__)
@@ -498,15 +502,11 @@ private:
       wx[i] += h_inv_i * tx[i];
       wy[i] += h_inv_i * ty[i];
       wz[i] += h_inv_i * tz[i];
-    }
-  }
-
-  void drift(T dt) {
-    const std::size_t n = store_.size();
-    for (int c = 0; c < 3; ++c) {
-      T* x = store_.position.component(c);
-      const T* v = store_.velocity.component(c);
-      for (std::size_t i = 0; i < n; ++i) x[i] += dt * v[i];
+      if constexpr (and_drift) {
+        x[i] += dt * vx[i];
+        y[i] += dt * vy[i];
+        z[i] += dt * vz[i];
+      }
     }
   }
 
@@ -899,6 +899,16 @@ private:
   /// Every shot of s (the ballistic store, or the particle store in a jump) in one exact free
   /// flight of h; the work of gravity goes to the energy ledger.
   void fly_ballistically(ParticleStore<T>& s, T h) {
+    if (!has_gravity_) {
+      // ballistic_advance with g = 0 (x += h v; its added zeros change nothing, the work is
+      // zero), one vectorised pass per component.
+      for (int c = 0; c < 3; ++c) {
+        T* x = s.position.component(c);
+        const T* v = s.velocity.component(c);
+        for (std::size_t i = 0; i < s.size(); ++i) x[i] += h * v[i];
+      }
+      return;
+    }
     for (std::size_t i = 0; i < s.size(); ++i) {
       Vector3 x = s.position[i], v = s.velocity[i];
       energy_.gravity_work += s.mass(i) * ballistic_advance(x, v, settings_.gravity, h);
