@@ -1158,9 +1158,11 @@ private:
     // The occupied cells in order, each against itself and its forward neighbours: the next
     // cell along a (consecutive in the sorted shots, so one run with the own cell's rest), then
     // cells a-1 .. a+1 of the next row (one run).
+    std::size_t ib = 0;  // the row of cell k, followed as k grows (no division per cell)
     for (std::uint32_t x = 0; x < n;) {
       const std::size_t k = cell_of_[cell_members_[x]];
-      const std::size_t ia = k % na, ib = k / na;
+      while (k >= (ib + 1) * na) ++ib;
+      const std::size_t ia = k - ib * na;
       const std::uint32_t own_end = cell_start_[k + 1];
       const std::uint32_t near_end = ia + 1 < na ? cell_start_[k + 2] : own_end;
       std::uint32_t up_begin = 0, up_end = 0;
