@@ -186,10 +186,10 @@ TEST_CASE("a Box target: shots on all five open faces at once, far shots between
   sim.run({.steps = 4000});
   const auto& log = sim.observer<ImpactLog<double>>().records();
   REQUIRE(log.size() == faces.size());
-  for (const auto& [start, dir] : faces) {
-    const auto hit = std::find_if(log.begin(), log.end(), [&](const auto& r) {
-      return (r.point - (start + off * dir)).norm() < 1e-9;
-    });
+  for (const auto& face : faces) {
+    const V3 dir = face.second, point = face.first + off * dir;
+    const auto hit = std::find_if(log.begin(), log.end(),
+                                  [&](const auto& r) { return (r.point - point).norm() < 1e-9; });
     REQUIRE(hit != log.end());
     CHECK(hit->normal_speed == doctest::Approx(v).epsilon(1e-12));
     CHECK(-hit->rebound_velocity.dot(dir) / v == doctest::Approx(e).epsilon(3e-3));
