@@ -70,6 +70,15 @@ SceneSettings<double> single_shot_settings(double dt) {
   return s;
 }
 
+/// The paper's cube as the target (top face at z = 0), in a 2 m domain.
+SceneSettings<double> cube_settings(double dt) {
+  SceneSettings<double> s = single_shot_settings(dt);
+  s.target = Box<double>(V3(-15e-3, -15e-3, -30e-3), V3(15e-3, 15e-3, 0));
+  s.domain_lower = V3(-1, -1, -1);
+  s.domain_upper = V3(1, 1, 1);
+  return s;
+}
+
 /// The paper's nozzle at 20 % of the Rayleigh step, with a domain box around jet and face.
 SceneSettings<double> nozzle_settings(std::size_t shots) {
   SceneSettings<double> s;
@@ -138,12 +147,9 @@ TEST_CASE("an elastic impact on the face matches Hertz: peak force and duration"
 
 TEST_CASE("a Box target: a shot on a side face rebounds along that face's normal") {
   const double v = 50, e = 0.6;
-  const double dt = hertz_contact_duration(steel_on_steel_wall(), v) / 1000;
-  // The paper's cube, top face at z = 0; the shot flies in -x onto the +x side face.
-  auto settings = single_shot_settings(dt);
-  settings.target = Box<double>(V3(-15e-3, -15e-3, -30e-3), V3(15e-3, 15e-3, 0));
-  settings.domain_lower = V3(-1, -1, -1);
-  settings.domain_upper = V3(15e-3 + shot_radius + 2e-5, 1, 1);
+  // The shot flies in -x onto the cube's +x side face.
+  auto settings = cube_settings(hertz_contact_duration(steel_on_steel_wall(), v) / 1000);
+  settings.domain_upper.x() = 15e-3 + shot_radius + 2e-5;
   const V3 start(15e-3 + shot_radius + 1e-6, 2e-3, -10e-3);
   ShotList<double> list({shot_at(start, V3(-v, 0, 0))});
   Simulation sim(settings, HertzExact{}, FixedRestitution<double>(e), NoPairs{}, std::move(list),
@@ -162,11 +168,7 @@ TEST_CASE("a Box target: shots on all five open faces at once, far shots between
   // More shots than a batch has lanes, so the near-wall pass runs as batches and a tail: each
   // face's shot sits at a different lane, with shots far from the cube around it.
   const double v = 50, e = 0.6;
-  const double dt = hertz_contact_duration(steel_on_steel_wall(), v) / 200;
-  auto settings = single_shot_settings(dt);
-  settings.target = Box<double>(V3(-15e-3, -15e-3, -30e-3), V3(15e-3, 15e-3, 0));
-  settings.domain_lower = V3(-0.1, -0.1, -0.1);
-  settings.domain_upper = V3(0.1, 0.1, 0.1);
+  auto settings = cube_settings(hertz_contact_duration(steel_on_steel_wall(), v) / 200);
   const double off = shot_radius + 1e-6;
   const std::vector<std::pair<V3, V3>> faces = {  // start, unit velocity
       {V3(15e-3 + off, 2e-3, -10e-3), V3(-1, 0, 0)}, {V3(-15e-3 - off, -3e-3, -5e-3), V3(1, 0, 0)},
