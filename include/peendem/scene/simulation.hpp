@@ -900,8 +900,9 @@ private:
   /// flight of h; the work of gravity goes to the energy ledger.
   void fly_ballistically(ParticleStore<T>& s, T h) {
     if (!has_gravity_) {
-      // ballistic_advance with g = 0 (x += h v; its added zeros change nothing, the work is
-      // zero), one vectorised pass per component.
+      // What ballistic_advance gives with g = 0, x += h v (its added zeros change no value, at
+      // most the sign of a zero velocity component; the work is zero), one vectorised pass per
+      // component.
       for (int c = 0; c < 3; ++c) {
         T* x = s.position.component(c);
         const T* v = s.velocity.component(c);
