@@ -650,14 +650,16 @@ private:
   template <class Wall>
   std::size_t list_near_wall(const Wall& wall) {
     const std::size_t n = store_.size();
-    near_wall_.resize(n);
     constexpr bool prefiltered = std::is_same_v<Wall, Box<T>> || std::is_same_v<Wall, Plane<T>> ||
                                  std::is_same_v<Wall, Rectangle<T>>;
     if constexpr (!prefiltered) {
+      near_wall_.resize(n);
       for (std::size_t i = 0; i < n; ++i) near_wall_[i] = std::uint32_t(i);
       return n;
     } else {
       const std::size_t words = (n + 7) / 8;
+      // Room for the collection's branch-free writes, up to the last group of eight's end.
+      near_wall_.resize(8 * words);
       near_flag_.resize(8 * words);
       T* flag = near_flag_.data();
       for (std::size_t i = n; i < 8 * words; ++i) flag[i] = T(0);
