@@ -55,6 +55,43 @@ TEST_CASE("a dent covers exactly the cells whose centres it holds (brute force)"
   CHECK_THROWS_AS(map.add_dent(0, 0, -1), peendem::invalid_argument);
 }
 
+TEST_CASE("random dents, large and small, on and over the edges: the cells whose centres they hold") {
+  // 120 x 90 cells of 10 um; centres up to 0.3 mm beyond the area, radii from a tenth of a cell
+  // to 40 cells. Cells whose centre is within 1e-9 of a dent's rim (either answer is right
+  // after rounding) are left out of the comparison.
+  const double u_min = -0.6e-3, v_min = 0.2e-3, cell = 1e-5;
+  CoverageMap<double> map(u_min, u_min + 1.2e-3, v_min, v_min + 0.9e-3, cell);
+  REQUIRE(map.cells_u() == 120);
+  REQUIRE(map.cells_v() == 90);
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> along(u_min - 0.3e-3, u_min + 1.5e-3),
+      across(v_min - 0.3e-3, v_min + 1.2e-3), size(-1.0, std::log10(40.0));
+  std::vector<std::uint32_t> expected(map.counts().size(), 0);
+  std::vector<unsigned char> rim(map.counts().size(), 0);
+  for (int k = 0; k < 300; ++k) {
+    const double u = along(rng), v = across(rng), radius = cell * std::pow(10.0, size(rng));
+    map.add_dent(u, v, radius);
+    for (std::size_t j = 0; j < 90; ++j)
+      for (std::size_t i = 0; i < 120; ++i) {
+        const double d = std::hypot(u_min + (double(i) + 0.5) * cell - u,
+                                    v_min + (double(j) + 0.5) * cell - v);
+        expected[j * 120 + i] += d <= radius;
+        if (std::abs(d - radius) <= 1e-9 * radius) rim[j * 120 + i] = 1;
+      }
+  }
+  std::size_t compared = 0, differ = 0, dented = 0;
+  for (std::size_t c = 0; c < expected.size(); ++c) {
+    if (rim[c]) continue;
+    ++compared;
+    differ += map.counts()[c] != expected[c];
+    dented += expected[c] > 0;
+  }
+  CHECK(compared > 10000);
+  CHECK(dented > 1000);  // the dents do reach the area
+  CHECK(differ == 0);
+  CHECK(map.dents() == 300);
+}
+
 TEST_CASE("coverage of a uniform random stream follows Avrami's law") {
   // Target plane z = 30 mm; peened area 10 x 10 mm centred at (0, 0); dents of a = 0.1 mm from
   // the Hertz radius of the shot-target pair; impacts uniform on the area widened by a, so

@@ -59,14 +59,31 @@ public:
     };
     std::size_t i0, i1, j0, j1;
     if (!range(u, u_min_, cells_u_, i0, i1) || !range(v, v_min_, cells_v_, j0, j1)) return;
-    for (std::size_t j = j0; j <= j1; ++j)
-      for (std::size_t i = i0; i <= i1; ++i) {
-        const T du = u_min_ + (T(i) + T(0.5)) * cell_ - u, dv = v_min_ + (T(j) + T(0.5)) * cell_ - v;
-        if (du * du + dv * dv > radius * radius) continue;
-        std::uint32_t& c = counts_[j * cells_u_ + i];
-        covered_ += c == 0;
-        ++c;
+    // Along a row du grows with i (rounding keeps that), so the cells the test keeps are one
+    // run: its ends are found from the chord, one cell wider on each side, then moved inwards
+    // to where the per-cell test first holds. The run's cells are counted without a test.
+    const T centre_i = (u - u_min_) / cell_ - T(0.5);
+    const auto index_at = [&](T i_real) {
+      return i_real <= T(i0) ? i0 : i_real >= T(i1) ? i1 : static_cast<std::size_t>(i_real);
+    };
+    for (std::size_t j = j0; j <= j1; ++j) {
+      const T dv = v_min_ + (T(j) + T(0.5)) * cell_ - v;
+      const auto inside = [&](std::size_t i) {
+        const T du = u_min_ + (T(i) + T(0.5)) * cell_ - u;
+        return !(du * du + dv * dv > radius * radius);
+      };
+      const T half_chord = std::sqrt(std::max(T(0), radius * radius - dv * dv)) / cell_;
+      std::size_t first = index_at(std::floor(centre_i - half_chord) - T(1));
+      std::size_t last = index_at(std::ceil(centre_i + half_chord) + T(1));
+      while (first <= last && !inside(first)) ++first;
+      while (last > first && !inside(last)) --last;
+      if (first > last) continue;
+      std::uint32_t* row = counts_.data() + j * cells_u_;
+      for (std::size_t i = first; i <= last; ++i) {
+        covered_ += row[i] == 0;
+        ++row[i];
       }
+    }
   }
 
   [[nodiscard]] T covered_fraction() const { return T(covered_) / T(counts_.size()); }

@@ -37,6 +37,7 @@
 
 #include <Eigen/Core>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -981,23 +982,20 @@ private:
     const std::size_t na = store_.size(), n = na + ballistic_.size();
     const MultiRate<T>& mr = settings_.multi_rate;
     const T g = settings_.gravity.norm();
-    // Unified index u: [0, na) the particle store, [na, n) the ballistic store.
-    const auto store_of = [&](std::size_t u) -> const ParticleStore<T>& {
-      return u < na ? store_ : ballistic_;
-    };
-    const auto local = [&](std::size_t u) { return u < na ? u : u - na; };
+    // Unified index u: [0, na) the particle store, [na, n) the ballistic store, as plain
+    // arrays (the passes below then run without asking which store a shot is in).
+    flight_.fill(store_, ballistic_);
+    const T* radius = flight_.radius.data();
     T v_max = T(0);
     speed_.resize(n);
-    for (std::size_t u = 0; u < n; ++u) {
-      speed_[u] = store_of(u).velocity[local(u)].norm();
-      v_max = std::max(v_max, speed_[u]);
-    }
+    for (std::size_t u = 0; u < n; ++u) speed_[u] = flight_.velocity(u).norm();
+    for (std::size_t u = 0; u < n; ++u) v_max = std::max(v_max, speed_[u]);
     for (const PendingShot& p : pending_) v_max = std::max(v_max, p.init.velocity.norm());
     const T v_cap = mr.speed_margin * v_max;
     own_reach_.resize(n);
     cap_reach_.resize(n);
     for (std::size_t u = 0; u < n; ++u) {
-      const T margin = mr.gap_margin_fraction_of_radius * store_of(u).radius(local(u));
+      const T margin = mr.gap_margin_fraction_of_radius * radius[u];
       own_reach_[u] = reach_bound(speed_[u], g, h, margin);
       cap_reach_[u] = reach_bound(v_cap, g, h, margin);
     }
@@ -1022,25 +1020,21 @@ private:
       const T slack = p.init.radius + T(0.5) * g * h * h;
       for (std::size_t u = 0; u < n; ++u) {
         if (active_[u]) continue;
-        const auto& s = store_of(u);
-        const std::size_t i = local(u);
-        const T gap = segment_distance(Vector3(s.position[i]), a, b) - s.radius(i) - slack;
+        const T gap = segment_distance(flight_.position(u), a, b) - radius[u] - slack;
         if (!(gap > own_reach_[u])) active_[u] = 1;
       }
     }
-    // Within reach of the target.
+    // Within reach of the target (every shot tested, without a branch: the test is cheap
+    // beside a mispredicted skip of the shots already active).
     std::visit(
         [&](const auto& wall) {
           for (std::size_t u = 0; u < n; ++u) {
-            if (active_[u]) continue;
-            const auto& s = store_of(u);
-            const std::size_t i = local(u);
-            const T gap = wall_gap(wall, Vector3(s.position[i]), s.radius(i));
-            if (!(gap > own_reach_[u])) active_[u] = 1;  // NaN: active, the guards see it
+            const T gap = wall_gap(wall, flight_.position(u), radius[u]);
+            active_[u] |= !(gap > own_reach_[u]);  // NaN: active, the guards see it
           }
         },
         settings_.target);
-    if constexpr (has_shot_shot) activate_close_pairs(n, store_of, local, h);
+    if constexpr (has_shot_shot) activate_close_pairs(n, h);
     // Moves: free shots out of the particle store, active ones into it.
     std::vector<ParticleInit<T>>& moving = moving_;
     moving_ids_.clear();
@@ -1073,24 +1067,16 @@ private:
 
   /// Marks both shots of every pair that could touch within the macro step, closed over
   /// chains. Candidates: pairs within every shot's widest bound (cap_reach_), from a grid;
-  /// then the exact rule with the bound each shot has.
-  template <class StoreOf, class Local>
-  void activate_close_pairs(std::size_t n, const StoreOf& store_of, const Local& local, T h) {
+  /// then the exact rule with the bound each shot has. Reads flight_ (sort_active).
+  void activate_close_pairs(std::size_t n, T h) {
     if (n < 2) return;
-    position_.resize(n);
+    const T* radius = flight_.radius.data();
     Vector3 sum = Vector3::Zero(), sum2 = Vector3::Zero();
-    // Unified index: the particle store first, then the ballistic store (sort_active).
-    const auto gather = [&](const ParticleStore<T>& s, std::size_t offset) {
-      const T *x = s.position.x(), *y = s.position.y(), *z = s.position.z();
-      for (std::size_t i = 0; i < s.size(); ++i) {
-        const Vector3 p(x[i], y[i], z[i]);
-        position_[offset + i] = p;
-        sum += p;
-        sum2 += p.cwiseAbs2();
-      }
-    };
-    gather(store_, 0);
-    gather(ballistic_, store_.size());
+    for (std::size_t u = 0; u < n; ++u) {
+      const Vector3 p = flight_.position(u);
+      sum += p;
+      sum2 += p.cwiseAbs2();
+    }
     // A 2-D grid over the two axes of largest variance (the shots overlap least seen along
     // the third), cells at least as wide as the widest reach, filled by counting sort; each
     // cell is tested against itself and its four forward neighbours, pairs by their gap.
@@ -1098,66 +1084,65 @@ private:
     int axis_c = 0;
     variance.minCoeff(&axis_c);
     const int axis_a = (axis_c + 1) % 3, axis_b = (axis_c + 2) % 3;
+    const T *pa = flight_.x[axis_a].data(), *pb = flight_.x[axis_b].data(),
+            *pc = flight_.x[axis_c].data();
     T width = T(0);
     T lo_a = std::numeric_limits<T>::infinity(), hi_a = -lo_a, lo_b = lo_a, hi_b = -lo_a;
-    sweep_.resize(n);
     for (std::size_t u = 0; u < n; ++u) {
-      const T r = store_of(u).radius(local(u));
-      sweep_[u] = {position_[u], r, cap_reach_[u], std::uint32_t(u)};
-      width = std::max(width, T(2) * (r + cap_reach_[u]));
-      lo_a = std::min(lo_a, position_[u][axis_a]), hi_a = std::max(hi_a, position_[u][axis_a]);
-      lo_b = std::min(lo_b, position_[u][axis_b]), hi_b = std::max(hi_b, position_[u][axis_b]);
+      width = std::max(width, T(2) * (radius[u] + cap_reach_[u]));
+      lo_a = std::min(lo_a, pa[u]), hi_a = std::max(hi_a, pa[u]);
+      lo_b = std::min(lo_b, pb[u]), hi_b = std::max(hi_b, pb[u]);
     }
     // No more than ~8 cells per shot: wider cells only add candidates, never lose one.
     const T max_cells = T(8 * n + 64);
     const T area_cells = ((hi_a - lo_a) / width + T(1)) * ((hi_b - lo_b) / width + T(1));
     if (area_cells > max_cells) width *= std::sqrt(area_cells / max_cells);
-    const std::size_t na = std::size_t((hi_a - lo_a) / width) + 1;
-    const std::size_t nb = std::size_t((hi_b - lo_b) / width) + 1;
-    cell_start_.assign(na * nb + 1, 0);
+    // Cells a hair wider than `width` (two shots within it along an axis are in the same or
+    // neighbouring cells however the product rounds), indexed by a product instead of a
+    // division per shot; fewer than 2^31 of them on an axis (max_cells).
+    const T inverse_width = T(1) / (width * (T(1) + T(1e-9)));
+    const std::uint32_t na = std::uint32_t((hi_a - lo_a) * inverse_width) + 1;
+    const std::uint32_t nb = std::uint32_t((hi_b - lo_b) * inverse_width) + 1;
     cell_of_.resize(n);
     for (std::size_t u = 0; u < n; ++u) {
-      const std::size_t ia = std::min(na - 1, std::size_t((position_[u][axis_a] - lo_a) / width));
-      const std::size_t ib = std::min(nb - 1, std::size_t((position_[u][axis_b] - lo_b) / width));
-      cell_of_[u] = std::uint32_t(ia + na * ib);
-      ++cell_start_[cell_of_[u] + 1];
+      const auto ia = std::min(na - 1, std::uint32_t(std::int32_t((pa[u] - lo_a) * inverse_width)));
+      const auto ib = std::min(nb - 1, std::uint32_t(std::int32_t((pb[u] - lo_b) * inverse_width)));
+      cell_of_[u] = ia + na * ib;
     }
-    for (std::size_t k = 0; k < na * nb; ++k) cell_start_[k + 1] += cell_start_[k];
+    // Counting sort: counts, their running sums (the end of each cell), then the shots placed
+    // from the last one down, which leaves each cell's start and its shots in ascending order.
+    const std::size_t cells = std::size_t(na) * nb;
+    cell_start_.assign(cells + 1, 0);
+    for (std::size_t u = 0; u < n; ++u) ++cell_start_[cell_of_[u]];
+    for (std::size_t k = 1; k < cells; ++k) cell_start_[k] += cell_start_[k - 1];
+    cell_start_[cells] = std::uint32_t(n);
     cell_members_.resize(n);
-    cell_fill_.assign(cell_start_.begin(), cell_start_.end() - 1);
-    for (std::size_t u = 0; u < n; ++u) cell_members_[cell_fill_[cell_of_[u]]++] = std::uint32_t(u);
+    for (std::size_t u = n; u-- > 0;) cell_members_[--cell_start_[cell_of_[u]]] = std::uint32_t(u);
     // The shots in cell order, as plain arrays: the scan below reads them one after another.
     sorted_.resize(n);
     for (std::size_t x = 0; x < n; ++x) {
-      const SweepEntry& e = sweep_[cell_members_[x]];
-      sorted_[x] = {e.x[axis_a], e.x[axis_b], e.x[axis_c], e.radius + e.cap_reach};
+      const std::uint32_t u = cell_members_[x];
+      sorted_[x] = {pa[u], pb[u], pc[u], radius[u] + cap_reach_[u]};
     }
     close_pairs_.clear();
     // The exact test of a pair that passed the prefilter (as rounded, with slack, so no pair
     // the exact test keeps is lost).
     const auto test = [&](std::uint32_t u, std::uint32_t w) {
-      const SweepEntry& p = sweep_[u];
-      const SweepEntry& q = sweep_[w];
-      const Vector3 dx = p.x - q.x;
-      if (std::abs(dx[axis_c]) > p.radius + q.radius + p.cap_reach + q.cap_reach) return;
-      const T gap = dx.norm() - p.radius - q.radius;
-      if (gap > p.cap_reach + q.cap_reach) return;
+      const Vector3 dx = flight_.position(u) - flight_.position(w);
+      if (std::abs(dx[axis_c]) > radius[u] + radius[w] + cap_reach_[u] + cap_reach_[w]) return;
+      const T gap = dx.norm() - radius[u] - radius[w];
+      if (gap > cap_reach_[u] + cap_reach_[w]) return;
       // Both free: their relative motion is exactly linear (gravity cancels), so the gap
       // they can close is the approach along the relative path within h.
-      const Vector3 dv = Vector3(store_of(u).velocity[local(u)]) - Vector3(store_of(w).velocity[local(w)]);
+      const Vector3 dv = flight_.velocity(u) - flight_.velocity(w);
       const T margin = own_reach_[u] - speed_[u] * h + own_reach_[w] - speed_[w] * h;
-      close_pairs_.push_back({gap, closest_approach(dx, dv, h) - p.radius - q.radius - margin, u, w});
+      close_pairs_.push_back(
+          {gap, closest_approach(dx, dv, h) - radius[u] - radius[w] - margin, u, w});
     };
-    const auto scan = [&](std::uint32_t x, std::uint32_t begin, std::uint32_t end) {
-      const SortedEntry& p = sorted_[x];
-      for (std::uint32_t y = begin; y < end; ++y) {
-        const SortedEntry& q = sorted_[y];
-        const T reach = (p.reach + q.reach) * T(1.0001);
-        const T dc = p.c - q.c, da = p.a - q.a, db = p.b - q.b;
-        if (dc * dc + da * da + db * db > reach * reach) continue;
-        test(cell_members_[x], cell_members_[y]);
-      }
-    };
+    // The distance prefilter, without a branch: every pair scanned is written as
+    // x << 32 | y, and kept by advancing the count when it passes (most do not, so a branch
+    // per pair would mostly mispredict); the exact tests follow, in the order found.
+    std::size_t found = 0;
     // The occupied cells in order, each against itself and its forward neighbours: the next
     // cell along a (consecutive in the sorted shots, so one run with the own cell's rest), then
     // cells a-1 .. a+1 of the next row (one run).
@@ -1171,13 +1156,33 @@ private:
       std::uint32_t up_begin = 0, up_end = 0;
       if (ib + 1 < nb) {
         up_begin = cell_start_[(ia > 0 ? ia - 1 : 0) + na * (ib + 1)];
-        up_end = cell_start_[std::min(ia + 1, na - 1) + na * (ib + 1) + 1];
+        up_end = cell_start_[std::min(ia + 1, std::size_t(na) - 1) + na * (ib + 1) + 1];
       }
+      // Room for every pair this cell's shots can write.
+      const std::size_t most = std::size_t(own_end - x) * ((near_end - x) + (up_end - up_begin));
+      if (scan_found_.size() < found + most)
+        scan_found_.resize(std::max(2 * scan_found_.size(), found + most + 256));
+      std::uint64_t* out = scan_found_.data();
+      std::size_t count = found;  // a local: `out` could alias a size_t in memory
+      const SortedEntry* q = sorted_.data();
+      const auto scan = [&](const SortedEntry& p, std::uint32_t x, std::uint32_t begin,
+                            std::uint32_t end) {
+        for (std::uint32_t y = begin; y < end; ++y) {
+          const T reach = (p.reach + q[y].reach) * T(1.0001);
+          const T dc = p.c - q[y].c, da = p.a - q[y].a, db = p.b - q[y].b;
+          out[count] = std::uint64_t(x) << 32 | y;
+          count += !(dc * dc + da * da + db * db > reach * reach);
+        }
+      };
       for (; x < own_end; ++x) {
-        scan(x, x + 1, near_end);
-        scan(x, up_begin, up_end);
+        const SortedEntry p = q[x];
+        scan(p, x, x + 1, near_end);
+        scan(p, x, up_begin, up_end);
       }
+      found = count;
     }
+    for (std::size_t k = 0; k < found; ++k)
+      test(cell_members_[scan_found_[k] >> 32], cell_members_[std::uint32_t(scan_found_[k])]);
     for (bool changed = true; changed;) {
       changed = false;
       for (const ClosePair& p : close_pairs_) {
@@ -1249,10 +1254,28 @@ private:
     return {{lo[0], lo[1], lo[2]}, {hi[0], hi[1], hi[2]}};
   }
 
-  struct SweepEntry {
-    Vector3 x;
-    T radius, cap_reach;
-    std::uint32_t u;
+  /// sort_active's copy of every shot in flight: the particle store's shots, then the
+  /// ballistic store's (the unified index u), as plain arrays.
+  struct FlightArrays {
+    std::array<std::vector<T>, 3> x, v;  ///< position and velocity components
+    std::vector<T> radius;
+
+    void fill(const ParticleStore<T>& a, const ParticleStore<T>& b) {
+      const std::size_t n = a.size() + b.size();
+      for (int c = 0; c < 3; ++c) {
+        x[c].resize(n);
+        v[c].resize(n);
+        std::copy_n(a.position.component(c), a.size(), x[c].begin());
+        std::copy_n(b.position.component(c), b.size(), x[c].begin() + a.size());
+        std::copy_n(a.velocity.component(c), a.size(), v[c].begin());
+        std::copy_n(b.velocity.component(c), b.size(), v[c].begin() + a.size());
+      }
+      radius.resize(n);
+      std::copy_n(a.radius(), a.size(), radius.begin());
+      std::copy_n(b.radius(), b.size(), radius.begin() + a.size());
+    }
+    [[nodiscard]] Vector3 position(std::size_t u) const { return {x[0][u], x[1][u], x[2][u]}; }
+    [[nodiscard]] Vector3 velocity(std::size_t u) const { return {v[0][u], v[1][u], v[2][u]}; }
   };
   struct SortedEntry {
     T a, b, c;  ///< position along the grid's axes and the one it collapses
@@ -1535,10 +1558,10 @@ private:
   ParticleStore<T> ballistic_;  ///< multi-rate stepping: the free shots (else empty)
   std::vector<T> speed_, own_reach_, cap_reach_;
   std::vector<unsigned char> active_;
-  std::vector<Vector3> position_;
-  std::vector<std::uint32_t> cell_start_, cell_fill_, cell_of_, cell_members_;
+  FlightArrays flight_;  ///< sort_active's copy of the shots in flight
+  std::vector<std::uint32_t> cell_start_, cell_of_, cell_members_;
   std::vector<ClosePair> close_pairs_;
-  std::vector<SweepEntry> sweep_;
+  std::vector<std::uint64_t> scan_found_;  ///< activate_close_pairs' prefiltered pairs
   std::vector<SortedEntry> sorted_;
   std::vector<ParticleInit<T>> moving_;
   std::vector<id_type> moving_ids_;
