@@ -1440,6 +1440,9 @@ private:
     setup.wall_point = touch.point;
     setup.gravity = settings_.gravity;
     const double elastic = double(hertz_contact_duration(setup.pair, c.impact.normal_speed));
+    // Room for the samples of a contact up to twice the elastic duration (a damped one lasts
+    // longer), so that they are not moved as they arrive.
+    c.samples.reserve(std::size_t(2 * elastic / double(dt)) + 4);
     const auto result = simulate_impact(
         law_, setup,
         ResolvedContact::for_step(double(dt), elastic, settings_.resolved_steps_per_contact),
