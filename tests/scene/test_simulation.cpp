@@ -349,6 +349,66 @@ TEST_CASE("the same seed gives a byte-identical impact log; another seed does no
   CHECK(a != c);
 }
 
+TEST_CASE("without gravity only the pushed shots are kicked: the same log as clearing and kicking all") {
+  // The scene clears and kicks only the shots a contact pushed while the particle store keeps
+  // its shots; asking for mutable particles() makes it clear and kick every shot at the next
+  // step. Asked for every step, the run must give the same log to the byte.
+  for (const int substeps : {0, 16}) {
+    CAPTURE(substeps);
+    const auto run = [&](bool every_shot_every_step) {
+      auto p = paper_nozzle_parameters<double>(100.0, 75.0);
+      p.seed = 3;
+      p.inner_diameter = 2.5e-3;  // a narrow jet: shot-shot contacts too
+      auto settings = nozzle_settings(scale_shots);
+      settings.multi_rate.substeps = substeps;
+      settings.shot_target_friction = 0.3;
+      settings.shot_shot_friction = 0.3;
+      using Sim = Simulation<double, HertzMindlinExact, FixedRestitution<double>,
+                             HashedCellList<double>, CircularNozzle<double>, ImpactLog<double>,
+                             CollisionCounter>;
+      Sim sim(settings, HertzMindlinExact{}, FixedRestitution<double>(0.5),
+              HashedCellList<double>(0.1 * shot_radius), CircularNozzle<double>(p),
+              ImpactLog<double>{}, CollisionCounter{});
+      sim.run({}, [&](const Sim&) {
+        if (every_shot_every_step) (void)sim.particles();
+      });
+      std::ostringstream out;
+      sim.observer<ImpactLog<double>>().write_csv(out);
+      out << sim.observer<CollisionCounter>().shot_shot << ' '
+          << sim.observer<CollisionCounter>().shot_target << '\n';
+      return out.str();
+    };
+    const std::string sparse = run(false), dense = run(true);
+    CHECK(sparse.size() > ImpactLog<double>::csv_header().size() + 100);
+    CHECK(sparse == dense);
+  }
+}
+
+TEST_CASE("a force set through particles() acts in the next half-kick, then the evaluation clears it") {
+  // Two free shots, far from the target and from each other, no gravity: after a step (an
+  // evaluation lists no pushed shot), a force put on one of them changes its velocity by
+  // F dt / (2 m) in the next step's first half-kick and by nothing after.
+  const double dt = 1e-7;
+  auto settings = cube_settings(dt);
+  settings.shot_limit = 2;
+  ShotList<double> list({shot_at(V3(0, 0, 0.2), V3(0, 0, 1)), shot_at(V3(0.1, 0, 0.2), V3(0, 0, 1))});
+  Simulation sim(settings, HertzExact{}, FixedRestitution<double>(0.6), NoPairs{}, std::move(list));
+  sim.step();
+  sim.step();
+  REQUIRE(sim.particles().size() == 2);
+  const std::size_t i = sim.particles().index_of(0), j = sim.particles().index_of(1);
+  const V3 force(2e-3, -1e-3, 0);
+  sim.particles().force.set(i, force);
+  sim.step();
+  const V3 expected = V3(0, 0, 1) + (dt / 2 / shot_mass) * force;
+  CHECK((V3(sim.particles().velocity[i]) - expected).norm() <= 1e-15);
+  CHECK(V3(sim.particles().velocity[j]) == V3(0, 0, 1));
+  sim.step();
+  sim.step();
+  CHECK((V3(sim.particles().velocity[i]) - expected).norm() <= 1e-15);
+  CHECK(V3(sim.particles().force[i]) == V3::Zero());
+}
+
 TEST_CASE("run stops on simulated time and on shots emitted; step() drives it by hand") {
   auto p = paper_nozzle_parameters<double>();
   Simulation sim(nozzle_settings(1000), HertzExact{}, FixedRestitution<double>(0.4), NoPairs{},

@@ -112,6 +112,7 @@ public:
     }
     const std::size_t i = size();
     reserve(i + 1);
+    ++changes_;
     position.set(i, p.position);
     velocity.set(i, p.velocity);
     angular_velocity.set(i, p.angular_velocity);
@@ -146,6 +147,7 @@ public:
                                           " is outside the allowed range [0, " +
                                           std::to_string(size()) + ")");
     const std::size_t last = size() - 1;
+    ++changes_;
     index_of_id_.erase(id_[i]);
     if (i != last) {
       position.move(last, i);
@@ -189,6 +191,10 @@ public:
     force.reserve(n, used);
     torque.reserve(n, used);
   }
+
+  /// Counts the adds and removals so far: while it stays the same, every index still names
+  /// the same particle.
+  [[nodiscard]] std::uint64_t changes() const noexcept { return changes_; }
 
   void clear_forces() noexcept {
     force.fill_zero(size());
@@ -247,6 +253,7 @@ private:
   std::vector<std::uint32_t> material_;
   detail::FlatMap<id_type, std::uint32_t, detail::IdHash> index_of_id_;  ///< id -> index
   id_type next_id_ = 0;
+  std::uint64_t changes_ = 0;
 };
 
 }  // namespace peendem

@@ -329,6 +329,7 @@ public:
     a(next_shot_id_);
     if constexpr (Archive::reading) {
       if constexpr (requires { pairs_.invalidate(); }) pairs_.invalidate();
+      forced_stamp_ = no_forced_list;
     }
   }
 
@@ -397,7 +398,10 @@ public:
   /// Emitted shots that had to wait at the nozzle because a shot was in their place.
   [[nodiscard]] std::size_t deferred_emissions() const noexcept { return deferred_emissions_; }
   /// Mutable access for users who drive the scene; changing positions is their responsibility.
-  [[nodiscard]] ParticleStore<T>& particles() noexcept { return store_; }
+  [[nodiscard]] ParticleStore<T>& particles() noexcept {
+    forced_stamp_ = no_forced_list;  // the caller may set forces: the next steps clear them all
+    return store_;
+  }
   [[nodiscard]] EmitterT& emitter() noexcept { return emitter_; }
   [[nodiscard]] const EmitterT& emitter() const noexcept { return emitter_; }
   [[nodiscard]] const Pairs& pair_source() const noexcept { return pairs_; }
@@ -440,6 +444,17 @@ public:
   }
 
 private:
+  /// Whether forced_ lists every shot whose force or torque may be non-zero: no gravity, and
+  /// the particle store has had no add or removal since the evaluation that listed them.
+  [[nodiscard]] bool sparse_forces() const noexcept {
+    return !has_gravity_ && forced_stamp_ == store_.changes();
+  }
+  void mark_forced(std::uint32_t i) {
+    if (forced_flag_[i]) return;
+    forced_flag_[i] = 1;
+    forced_.push_back(i);
+  }
+
   static T kinetic_energy_of(const ParticleStore<T>& s, std::size_t i) noexcept {
     return T(0.5) * s.mass(i) * s.velocity[i].squaredNorm() +
            T(0.5) * s.angular_velocity[i].squaredNorm() / s.inverse_inertia(i);
@@ -490,6 +505,26 @@ private:
     const T* inv_i = store_.inverse_inertia();
     T *x = store_.position.x(), *y = store_.position.y(), *z = store_.position.z();
     const T dt = settings_.time_step;
+    if (sparse_forces()) {
+      // Every other shot's force and torque are zero: its kick would add zeros. The same
+      // arithmetic on the pushed shots, then the drift of all of them with their new velocity.
+      for (const std::uint32_t i : forced_) {
+        const T h_over_m = h / m[i], h_inv_i = h * inv_i[i];
+        vx[i] += h_over_m * fx[i];
+        vy[i] += h_over_m * fy[i];
+        vz[i] += h_over_m * fz[i];
+        wx[i] += h_inv_i * tx[i];
+        wy[i] += h_inv_i * ty[i];
+        wz[i] += h_inv_i * tz[i];
+      }
+      if constexpr (and_drift)
+        for (int c = 0; c < 3; ++c) {
+          T* xc = store_.position.component(c);
+          const T* vc = store_.velocity.component(c);
+          for (std::size_t i = 0; i < n; ++i) xc[i] += dt * vc[i];
+        }
+      return;
+    }
 #if defined(__clang__)
 #pragma clang loop vectorize(assume_safety)
 #elif defined(__GNUC__)
@@ -541,7 +576,20 @@ private:
   }
 
   void evaluate_forces() {
-    store_.clear_forces();
+    // Only the shots a contact pushed last time have a force to clear, as long as every index
+    // still names the same shot; else (and with gravity, which pushes every shot) all of them.
+    if (sparse_forces()) {
+      for (const std::uint32_t i : forced_) {
+        store_.force.set(i, Vector3::Zero());
+        store_.torque.set(i, Vector3::Zero());
+        forced_flag_[i] = 0;
+      }
+    } else {
+      store_.clear_forces();
+      forced_flag_.assign(store_.size(), 0);
+    }
+    forced_.clear();
+    forced_stamp_ = store_.changes();
     deepest_ = {};
     const std::size_t n = store_.size();
     if (has_gravity_)
@@ -589,6 +637,8 @@ private:
         store_.force[j] -= force;
         store_.torque[i] += -arm_i * nxft;
         store_.torque[j] += -arm_j * nxft;
+        mark_forced(i);
+        mark_forced(j);
         e.peak_normal_force = std::max(e.peak_normal_force, T(f.normal_force));
         e.last_step = steps_;
         ++e.steps_in_contact;
@@ -756,6 +806,7 @@ private:
     const Vector3 torque = -arm * normal.cross(ft);
     store_.force[i] += force;
     store_.torque[i] += torque;
+    mark_forced(std::uint32_t(i));
     e.peak_normal_force = std::max(e.peak_normal_force, T(f.normal_force));
     e.last_step = steps_;
     ++e.steps_in_contact;
@@ -1565,6 +1616,12 @@ private:
   std::vector<std::uint32_t> cell_start_, cell_of_, cell_members_;
   std::vector<ClosePair> close_pairs_;
   std::vector<std::uint64_t> scan_found_;  ///< activate_close_pairs' prefiltered pairs
+  // The shots a contact pushed in the last force evaluation (each once), valid while the
+  // particle store's changes() equals forced_stamp_ (sparse_forces).
+  static constexpr std::uint64_t no_forced_list = std::numeric_limits<std::uint64_t>::max();
+  std::vector<std::uint32_t> forced_;
+  std::vector<unsigned char> forced_flag_;
+  std::uint64_t forced_stamp_ = no_forced_list;
   std::vector<SortedEntry> sorted_;
   std::vector<ParticleInit<T>> moving_;
   std::vector<id_type> moving_ids_;
