@@ -152,10 +152,8 @@ public:
 
   Vector3 relative_velocity() const { return wall() ? a_.velocity : Vector3(a_.velocity - b_.velocity); }
 
-  /// One kick-drift-kick step of size h; returns the contact's state after it. Flattened:
-  /// GCC 12 otherwise leaves Eigen's small vector assignments here as calls, a quarter of an
-  /// impact's time.
-  [[gnu::flatten]] Sample step(T h) {
+  /// One kick-drift-kick step of size h; returns the contact's state after it.
+  Sample step(T h) {
     kick(h / 2);
     a_.position += h * a_.velocity;
     if (!wall()) b_.position += h * b_.velocity;
