@@ -505,18 +505,19 @@ private:
     const T* inv_i = store_.inverse_inertia();
     T *x = store_.position.x(), *y = store_.position.y(), *z = store_.position.z();
     const T dt = settings_.time_step;
+    const auto kick_shot = [&](std::size_t i) {
+      const T h_over_m = h / m[i], h_inv_i = h * inv_i[i];
+      vx[i] += h_over_m * fx[i];
+      vy[i] += h_over_m * fy[i];
+      vz[i] += h_over_m * fz[i];
+      wx[i] += h_inv_i * tx[i];
+      wy[i] += h_inv_i * ty[i];
+      wz[i] += h_inv_i * tz[i];
+    };
     if (sparse_forces()) {
       // Every other shot's force and torque are zero: its kick would add zeros. The same
       // arithmetic on the pushed shots, then the drift of all of them with their new velocity.
-      for (const std::uint32_t i : forced_) {
-        const T h_over_m = h / m[i], h_inv_i = h * inv_i[i];
-        vx[i] += h_over_m * fx[i];
-        vy[i] += h_over_m * fy[i];
-        vz[i] += h_over_m * fz[i];
-        wx[i] += h_inv_i * tx[i];
-        wy[i] += h_inv_i * ty[i];
-        wz[i] += h_inv_i * tz[i];
-      }
+      for (const std::uint32_t i : forced_) kick_shot(i);
       if constexpr (and_drift)
         for (int c = 0; c < 3; ++c) {
           T* xc = store_.position.component(c);
@@ -531,13 +532,7 @@ private:
 #pragma GCC ivdep
 #endif
     for (std::size_t i = 0; i < n; ++i) {
-      const T h_over_m = h / m[i], h_inv_i = h * inv_i[i];
-      vx[i] += h_over_m * fx[i];
-      vy[i] += h_over_m * fy[i];
-      vz[i] += h_over_m * fz[i];
-      wx[i] += h_inv_i * tx[i];
-      wy[i] += h_inv_i * ty[i];
-      wz[i] += h_inv_i * tz[i];
+      kick_shot(i);
       if constexpr (and_drift) {
         x[i] += dt * vx[i];
         y[i] += dt * vy[i];
