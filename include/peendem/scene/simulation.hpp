@@ -1070,11 +1070,14 @@ private:
         if (!(gap > own_reach_[u])) active_[u] = 1;
       }
     }
-    // Within reach of the target (every shot tested, without a branch: the test is cheap
-    // beside a mispredicted skip of the shots already active).
+    // Within reach of the target. An analytic wall's test is cheap beside a mispredicted skip
+    // of the shots already active, so every shot takes it; a mesh's is not.
     std::visit(
         [&](const auto& wall) {
+          constexpr bool analytic = !std::is_same_v<std::decay_t<decltype(wall)>, MeshTarget<T>>;
           for (std::size_t u = 0; u < n; ++u) {
+            if constexpr (!analytic)
+              if (active_[u]) continue;
             const T gap = wall_gap(wall, flight_.position(u), radius[u]);
             active_[u] |= !(gap > own_reach_[u]);  // NaN: active, the guards see it
           }
