@@ -13,6 +13,7 @@
 // fuzzer found it within seconds. Until a fixed toml++ is packaged, inputs with a byte >= 0x80
 // are skipped; build with -DPEENDEM_FUZZ_TOML_NON_ASCII=1 to fuzz them (the corpus file
 // known_tomlplusplus_190_bare_unicode_key.toml then reproduces the bug at once).
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -53,7 +54,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     validate(c);
     const Scene scene = build_scene(c);
     with_scene_policies(c, scene, [&](auto restitution, auto pairs) {
-      peendem::Simulation sim(scene.settings, peendem::HertzMindlinExact{}, restitution, pairs,
+      // Two steps of at most 8 fine steps each: a valid multi_rate up to 100000 would make
+      // one step a run of minutes under the sanitizers (a libFuzzer timeout, not a finding).
+      auto settings = scene.settings;
+      settings.multi_rate.substeps = std::min(settings.multi_rate.substeps, 8);
+      peendem::Simulation sim(settings, peendem::HertzMindlinExact{}, restitution, pairs,
                               peendem::CircularNozzle<double>(scene.nozzle));
       peendem::StopConditions<double> stop;
       stop.steps = 2;
