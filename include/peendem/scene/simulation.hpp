@@ -516,14 +516,10 @@ private:
     };
     if (sparse_forces()) {
       // Every other shot's force and torque are zero: its kick would add zeros. The same
-      // arithmetic on the pushed shots, then the drift of all of them with their new velocity.
+      // arithmetic on the pushed shots, then the drift of all of them with their new velocity
+      // (no gravity here: the free flight's x += dt v).
       for (const std::uint32_t i : forced_) kick_shot(i);
-      if constexpr (and_drift)
-        for (int c = 0; c < 3; ++c) {
-          T* xc = store_.position.component(c);
-          const T* vc = store_.velocity.component(c);
-          for (std::size_t i = 0; i < n; ++i) xc[i] += dt * vc[i];
-        }
+      if constexpr (and_drift) fly_ballistically(store_, dt);
       return;
     }
 #if defined(__clang__)
