@@ -348,6 +348,62 @@ struct GainingLaw : HertzExact {
   }
 };
 
+/// A contact law whose stiffness is multiplied by `factor` (infinite: a non-finite force).
+struct StiffenedLaw : HertzExact {
+  double factor = 1;
+  ContactCoefficients<double> coefficients(const PairProperties<double>& p, double e, double e_t,
+                                           double mu, int steps_per_contact = 0) const {
+    auto c = HertzExact::coefficients(p, e, e_t, mu, steps_per_contact);
+    c.stiffness *= factor;
+    c.sqrt_mass_stiffness *= std::sqrt(factor);
+    return c;
+  }
+};
+
+TEST_CASE("the guards check the shots a contact pushed while the others fly quietly") {
+  // Without gravity the scene lists the shots a step may have changed (shots_to_check()), and
+  // the guards check only those. Shot 0 flies onto the plane, shot 1 far from everything; a
+  // stiffened law makes shot 0's first contact fling it (tunnelling) or give it an infinite
+  // velocity (finite_state). The guard must stop the run at that contact's step, in the
+  // listed mode, naming shot 0.
+  const double dt = 0.2 * rayleigh;
+  // Touches after 100 drifts at 10 m/s, half a drift deep after the 101st.
+  const double height = radius + 100.5 * 10 * dt;
+  for (const double factor : {1e8, std::numeric_limits<double>::infinity()}) {
+    CAPTURE(factor);
+    ShotList<double> list({shot_at(V3(0, 0, height), V3(0, 0, -10)),
+                           shot_at(V3(0.02, 0, 0.03), V3(0, 0, 1))});
+    auto settings = small_settings(dt, 2);
+    settings.gravity = V3::Zero();
+    const auto check = [&](auto sim) {
+      bool listed_before = false;  // shots_to_check() was there at the step before the stop
+      const std::string m = guard_message([&] {
+        sim.run(steps(1000), [&](const auto& s) { listed_before = s.shots_to_check() != nullptr; });
+      });
+      CAPTURE(m);
+      CHECK(listed_before);
+      REQUIRE(sim.shots_to_check() != nullptr);
+      CHECK(*sim.shots_to_check() == std::vector<std::uint32_t>{0});
+      CHECK(sim.steps() > 90);
+      CHECK(sim.steps() < 110);
+      CHECK(contains(m, "shot 0, step " + std::to_string(sim.steps()) + ","));
+      return m;
+    };
+    StiffenedLaw law;
+    law.factor = factor;
+    if (std::isfinite(factor)) {
+      const std::string m = check(Simulation(settings, law, FixedRestitution<double>(0.5),
+                                             NoPairs{}, list, TunnellingGuard<double>{}));
+      CHECK(contains(m, "'tunnelling'"));
+    } else {
+      const std::string m = check(Simulation(settings, law, FixedRestitution<double>(0.5),
+                                             NoPairs{}, list, FiniteStateGuard<double>{}));
+      CHECK(contains(m, "'finite_state'"));
+      CHECK(contains(m, "velocity = ("));
+    }
+  }
+}
+
 TEST_CASE("energy_growth: contacts that make energy (a law with the damping's sign flipped)") {
   // The ledger books the gain as contact work, so only the dissipation bound can see it.
   ShotList<double> list({shot_at(V3(0, 0, radius + 1e-6), V3(0, 0, -10))});

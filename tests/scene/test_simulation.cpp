@@ -384,6 +384,119 @@ TEST_CASE("without gravity only the pushed shots are kicked: the same log as cle
   }
 }
 
+namespace {
+
+/// After every step, checks what shots_to_check() promises for each shot it leaves out,
+/// against the state the shot had after the step before (kept by id).
+struct QuietShotChecker {
+  struct Seen {
+    V3 position, velocity, angular_velocity;
+  };
+  struct Record {
+    std::vector<std::pair<ParticleStore<double>::id_type, Seen>> before;  // sorted by id
+    std::size_t steps = 0, listed_steps = 0, left_out = 0, failures = 0;
+    std::string first_failure;
+  };
+  Record* record;
+
+  template <class Sim>
+  void on_step(const Sim& sim) const {
+    const auto& p = sim.particles();
+    const auto& settings = sim.settings();
+    const double dt = settings.time_step;
+    const auto* listed = sim.shots_to_check();
+    Record& r = *record;
+    ++r.steps;
+    const auto fail = [&](std::size_t i, const char* what) {
+      if (r.failures++ == 0)
+        r.first_failure = "step " + std::to_string(sim.steps()) + ", shot " +
+                          std::to_string(p.id(i)) + ": " + what;
+    };
+    if (listed) {
+      ++r.listed_steps;
+      std::vector<char> in(p.size(), 0);
+      for (std::size_t k = 0; k < listed->size(); ++k) {
+        const std::uint32_t i = (*listed)[k];
+        if (i >= p.size() || (k > 0 && (*listed)[k - 1] >= i)) fail(0, "list not ascending");
+        else in[i] = 1;
+      }
+      for (std::size_t i = 0; i < p.size(); ++i) {
+        if (in[i]) continue;
+        ++r.left_out;
+        const auto it = std::lower_bound(
+            r.before.begin(), r.before.end(), p.id(i),
+            [](const auto& e, ParticleStore<double>::id_type id) { return e.first < id; });
+        if (it == r.before.end() || it->first != p.id(i)) {
+          fail(i, "left out but new");
+          continue;
+        }
+        const Seen& b = it->second;
+        const V3 x = p.position[i], v = p.velocity[i];
+        if (v != b.velocity) fail(i, "velocity changed");
+        if (V3(p.angular_velocity[i]) != b.angular_velocity) fail(i, "angular velocity changed");
+        if ((x - (b.position + dt * b.velocity)).cwiseAbs().maxCoeff() > 1e-15)
+          fail(i, "moved other than by a drift");
+        if (!((x.array() >= settings.domain_lower.array()).all() &&
+              (x.array() <= settings.domain_upper.array()).all()))
+          fail(i, "outside the domain");
+        const double gap = std::visit(
+            [&](const auto& wall) {
+              if constexpr (requires { wall.gap(x, 1.0); }) return wall.gap(x, p.radius(i));
+              else return -wall.contact(x, p.radius(i)).overlap;
+            },
+            settings.target);
+        if (!(gap > 2 * dt * v.norm())) fail(i, "within the contact test's reach of the target");
+      }
+    }
+    r.before.clear();
+    for (std::size_t i = 0; i < p.size(); ++i)
+      r.before.push_back({p.id(i), {p.position[i], p.velocity[i], p.angular_velocity[i]}});
+    std::sort(r.before.begin(), r.before.end(),
+              [](const auto& a, const auto& b) { return a.first < b.first; });
+  }
+};
+
+}  // namespace
+
+TEST_CASE("quiet shots: a shot shots_to_check() leaves out only drifted, in the domain, clear of the target") {
+  // The guards check only the listed shots (observe/stability_guard.hpp). Each shot left out
+  // must have kept the velocity and angular velocity it had after the step before, moved by
+  // dt times that velocity, and be inside the domain with an exact gap to the target beyond
+  // the contact test's reach (2 dt |v|); most steps must have the list. A narrow jet at 75
+  // degrees (shot-shot contacts too), on each analytic wall, at a fixed step and multi-rate.
+  const std::vector<TargetGeometry<double>> targets = {
+      Rectangle<double>(V3::Zero(), V3::UnitZ(), V3::UnitX(), 15e-3, 15e-3),
+      Box<double>(V3(-15e-3, -15e-3, -30e-3), V3(15e-3, 15e-3, 0)),
+      Plane<double>(V3::Zero(), V3::UnitZ())};
+  for (std::size_t t = 0; t < targets.size(); ++t)
+    for (const int substeps : {0, 16}) {
+      CAPTURE(t);
+      CAPTURE(substeps);
+      auto p = paper_nozzle_parameters<double>(100.0, 75.0);
+      p.seed = 5;
+      p.inner_diameter = 2.5e-3;
+      auto settings = nozzle_settings(scale_shots);
+      settings.target = targets[t];
+      settings.multi_rate.substeps = substeps;
+      settings.shot_target_friction = 0.3;
+      settings.shot_shot_friction = 0.3;
+      QuietShotChecker::Record record;
+      Simulation sim(settings, HertzMindlinExact{}, FixedRestitution<double>(0.5),
+                     HashedCellList<double>(0.1 * shot_radius), CircularNozzle<double>(p),
+                     CollisionCounter{}, QuietShotChecker{&record});
+      CHECK(sim.run({}) == StopReason::drained);
+      CAPTURE(record.first_failure);
+      CHECK(record.failures == 0);
+      CHECK(sim.observer<CollisionCounter>().shot_shot > 0);
+      CHECK(sim.observer<CollisionCounter>().shot_target >= scale_shots);
+      // Most shots are left out, at most steps (multi-rate: of the few fine-stepped shots,
+      // whose set changes at most macro steps).
+      const std::size_t per_step = substeps == 0 ? 10 : 1;
+      CHECK(record.left_out > per_step * record.listed_steps);
+      CHECK(double(record.listed_steps) > (substeps == 0 ? 0.6 : 0.3) * double(record.steps));
+    }
+}
+
 TEST_CASE("a force set through particles() acts in the next half-kick, then the evaluation clears it") {
   // Two free shots, far from the target and from each other, no gravity: after a step (an
   // evaluation lists no pushed shot), a force put on one of them changes its velocity by

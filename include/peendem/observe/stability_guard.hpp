@@ -108,9 +108,17 @@ template <class T = double>
 struct FiniteStateGuard {
   static constexpr GuardKind kind = GuardKind::finite_state;
 
+  /// Checks every shot, or only the ones the scene lists (`shots_to_check()`, if it has it):
+  /// the others only drifted, quietly, since a step at which they passed.
   template <class Sim>
   void on_step(const Sim& sim) const {
     const auto& s = sim.particles();
+    if constexpr (requires { sim.shots_to_check(); })
+      if (const auto* listed = sim.shots_to_check()) {
+        for (const std::uint32_t i : *listed) report(sim, i);
+        check_ledger(sim);
+        return;
+      }
     const std::size_t n = s.size();
     const T* const state[9] = {s.velocity.x(),         s.velocity.y(),
                                s.velocity.z(),         s.angular_velocity.x(),
@@ -121,21 +129,26 @@ struct FiniteStateGuard {
       check_ledger(sim);
       return;
     }
-    // Velocity first: a bad velocity spoils the position in the same step's drift.
-    const auto report = [&](std::size_t i, const char* name, const auto& v) {
+    for (std::size_t i = 0; i < n; ++i) report(sim, i);
+  }
+
+private:
+  /// Throws if shot i's state is not finite; velocity first: a bad velocity spoils the
+  /// position in the same step's drift.
+  template <class Sim>
+  static void report(const Sim& sim, std::size_t i) {
+    const auto& s = sim.particles();
+    const auto check = [&](const char* name, const auto& v) {
       if (!v.allFinite())
         detail::throw_guard(kind, sim, s.id(i),
                             std::string(name) + " = " + detail::vector_text(v) +
                                 " is not finite (limit: finite numbers)");
     };
-    for (std::size_t i = 0; i < n; ++i) {
-      report(i, "velocity", s.velocity[i]);
-      report(i, "angular_velocity", s.angular_velocity[i]);
-      report(i, "position", s.position[i]);
-    }
+    check("velocity", s.velocity[i]);
+    check("angular_velocity", s.angular_velocity[i]);
+    check("position", s.position[i]);
   }
 
-private:
   /// A state that turned non-finite between two steps (changed from outside) is drifted to a
   /// NaN position, which the scene removes as outside the domain before any observer sees the
   /// shot; its kinetic energy then spoils the ledger, which is what is left to report.
@@ -172,9 +185,22 @@ public:
   [[nodiscard]] T max_step_fraction() const noexcept { return max_step_fraction_; }
   [[nodiscard]] bool check_behind_target() const noexcept { return check_behind_target_; }
 
+  /// Checks every shot, or only the ones the scene lists (`shots_to_check()`, if it has it):
+  /// the others kept the velocity with which they passed, far from the target.
   template <class Sim>
   void on_step(const Sim& sim) const {
     const auto& s = sim.particles();
+    if constexpr (requires { sim.shots_to_check(); })
+      if (const auto* listed = sim.shots_to_check()) {
+        for (const std::uint32_t i : *listed) check_step(sim, i);
+        if (check_behind_target_)
+          std::visit(
+              [&](const auto& wall) {
+                for (const std::uint32_t i : *listed) check_behind_one(sim, wall, i);
+              },
+              sim.settings().target);
+        return;
+      }
     const std::size_t n = s.size();
     const T dt = sim.settings().time_step;
     // |v| dt <= f r  <=>  |v|^2 <= (f / dt)^2 r^2; NaN fails the test too.
@@ -184,22 +210,26 @@ public:
     for (std::size_t i = 0; i < n; ++i)
       fast |= unsigned(!(vx[i] * vx[i] + vy[i] * vy[i] + vz[i] * vz[i] <= scale2 * r[i] * r[i]));
     if (fast)
-      for (std::size_t i = 0; i < n; ++i) {
-        const T step_fraction = s.velocity[i].norm() * dt / r[i];
-        if (!(step_fraction <= max_step_fraction_)) {
-          std::ostringstream what;
-          what.precision(9);
-          what << "|v| dt / radius = " << step_fraction << " exceeds the limit "
-               << max_step_fraction_ << " (|v| = " << s.velocity[i].norm() << " m/s, dt = " << dt
-               << " s)";
-          detail::throw_guard(kind, sim, s.id(i), what.str());
-        }
-      }
+      for (std::size_t i = 0; i < n; ++i) check_step(sim, i);
     if (check_behind_target_)
       std::visit([&](const auto& wall) { check_behind(sim, wall); }, sim.settings().target);
   }
 
 private:
+  template <class Sim>
+  void check_step(const Sim& sim, std::size_t i) const {
+    const auto& s = sim.particles();
+    const T dt = sim.settings().time_step;
+    const T step_fraction = s.velocity[i].norm() * dt / s.radius(i);
+    if (!(step_fraction <= max_step_fraction_)) {
+      std::ostringstream what;
+      what.precision(9);
+      what << "|v| dt / radius = " << step_fraction << " exceeds the limit " << max_step_fraction_
+           << " (|v| = " << s.velocity[i].norm() << " m/s, dt = " << dt << " s)";
+      detail::throw_guard(kind, sim, s.id(i), what.str());
+    }
+  }
+
   template <class Sim>
   static void throw_behind(const Sim& sim, std::size_t i, T depth, const char* wall) {
     std::ostringstream what;
@@ -213,6 +243,8 @@ private:
   /// here; the step-length check still applies to them.
   template <class Sim, class Wall>
   static void check_behind(const Sim&, const Wall&) {}
+  template <class Sim, class Wall>
+  static void check_behind_one(const Sim&, const Wall&, std::size_t) {}
 
   template <class Sim>
   static void check_behind(const Sim& sim, const Plane<T>& plane) {
@@ -224,21 +256,25 @@ private:
     for (std::size_t i = 0; i < s.size(); ++i)
       behind |= unsigned(n.x() * x[i] + n.y() * y[i] + n.z() * z[i] < offset);
     if (behind)
-      for (std::size_t i = 0; i < s.size(); ++i)
-        if (const T d = plane.signed_distance(s.position[i]); d < T(0))
-          throw_behind(sim, i, -d, "plane");
+      for (std::size_t i = 0; i < s.size(); ++i) check_behind_one(sim, plane, i);
+  }
+  template <class Sim>
+  static void check_behind_one(const Sim& sim, const Plane<T>& plane, std::size_t i) {
+    if (const T d = plane.signed_distance(sim.particles().position[i]); d < T(0))
+      throw_behind(sim, i, -d, "plane");
   }
 
   template <class Sim>
   static void check_behind(const Sim& sim, const Rectangle<T>& rect) {
-    const auto& s = sim.particles();
-    for (std::size_t i = 0; i < s.size(); ++i) {
-      const auto rel = (s.position[i] - rect.centre()).eval();
-      const T a = rel.dot(rect.u_axis()), b = rel.dot(rect.v_axis()), d = rel.dot(rect.normal());
-      // Beyond its edges a rectangle is open on both sides; within them, behind is solid.
-      if (d < T(0) && std::abs(a) <= rect.half_width_u() && std::abs(b) <= rect.half_width_v())
-        throw_behind(sim, i, -d, "rectangle");
-    }
+    for (std::size_t i = 0; i < sim.particles().size(); ++i) check_behind_one(sim, rect, i);
+  }
+  template <class Sim>
+  static void check_behind_one(const Sim& sim, const Rectangle<T>& rect, std::size_t i) {
+    const auto rel = (sim.particles().position[i] - rect.centre()).eval();
+    const T a = rel.dot(rect.u_axis()), b = rel.dot(rect.v_axis()), d = rel.dot(rect.normal());
+    // Beyond its edges a rectangle is open on both sides; within them, behind is solid.
+    if (d < T(0) && std::abs(a) <= rect.half_width_u() && std::abs(b) <= rect.half_width_v())
+      throw_behind(sim, i, -d, "rectangle");
   }
 
   template <class Sim>
@@ -251,11 +287,13 @@ private:
       inside |= unsigned((x[i] > lo.x()) & (x[i] < hi.x()) & (y[i] > lo.y()) & (y[i] < hi.y()) &
                          (z[i] > lo.z()) & (z[i] < hi.z()));
     if (inside)
-      for (std::size_t i = 0; i < s.size(); ++i) {
-        const auto p = s.position[i];
-        if ((p.array() > lo.array()).all() && (p.array() < hi.array()).all())
-          throw_behind(sim, i, box.contact(p, T(0)).overlap, "box");  // depth
-      }
+      for (std::size_t i = 0; i < s.size(); ++i) check_behind_one(sim, box, i);
+  }
+  template <class Sim>
+  static void check_behind_one(const Sim& sim, const Box<T>& box, std::size_t i) {
+    const auto p = sim.particles().position[i];
+    if ((p.array() > box.min_corner().array()).all() && (p.array() < box.max_corner().array()).all())
+      throw_behind(sim, i, box.contact(p, T(0)).overlap, "box");  // depth
   }
 
   T max_step_fraction_;

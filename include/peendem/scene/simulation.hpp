@@ -269,13 +269,15 @@ private:
     follow_resolved_contacts();
     if (emit_now) take_emitted(time_);
     enter_pending();
-    remove_outside(store_);
+    find_due();
+    remove_outside(store_, quiet_ready() ? &due_ : nullptr);
     pairs_.update(store_);
     evaluate_forces();
     end_episodes();
     kick(dt / 2);
     if (settings_.resolved_steps_per_contact > 0)
       std::visit([&](const auto& wall) { resolve_new_target_contacts(wall); }, settings_.target);
+    list_checked_shots();
     particle_steps_ += store_.size();
     fine_particle_steps_ += store_.size();
     std::apply([&](auto&... o) { (notify_step(o), ...); }, observers_);
@@ -330,6 +332,7 @@ public:
     if constexpr (Archive::reading) {
       if constexpr (requires { pairs_.invalidate(); }) pairs_.invalidate();
       forced_stamp_ = no_forced_list;
+      quiet_stamp_ = no_forced_list;
     }
   }
 
@@ -397,9 +400,21 @@ public:
   [[nodiscard]] std::uint64_t fine_particle_steps() const noexcept { return fine_particle_steps_; }
   /// Emitted shots that had to wait at the nozzle because a shot was in their place.
   [[nodiscard]] std::size_t deferred_emissions() const noexcept { return deferred_emissions_; }
+  /// The shots of particles() that the last step may have changed other than by a quiet drift,
+  /// ascending; nullptr when that is not known (any shot may have changed). A shot left out
+  /// only drifted by dt with the velocity and angular velocity it had after the step before,
+  /// and it is inside the domain and farther from the target than that step's contact test
+  /// looks (so neither touching nor behind it). The run-time guards, called after every step,
+  /// check only these shots when the list is there: the others passed every check earlier.
+  /// Known after a fine step without gravity, with an analytic wall (Box, Plane, Rectangle) as
+  /// the target, while the particle set has not changed since the step before.
+  [[nodiscard]] const std::vector<std::uint32_t>* shots_to_check() const noexcept {
+    return checked_step_ == steps_ && quiet_stamp_ == store_.changes() ? &checked_ : nullptr;
+  }
   /// Mutable access for users who drive the scene; changing positions is their responsibility.
   [[nodiscard]] ParticleStore<T>& particles() noexcept {
     forced_stamp_ = no_forced_list;  // the caller may set forces: the next steps clear them all
+    quiet_stamp_ = no_forced_list;   // ... and states: every shot is looked at again
     return store_;
   }
   [[nodiscard]] EmitterT& emitter() noexcept { return emitter_; }
@@ -540,12 +555,16 @@ private:
   /// Removes the shots of s (the particle store or the ballistic one) outside the domain, from
   /// the last index down (a removal moves the last shot, already checked, into the hole). A
   /// vectorised count of the shots outside comes first: usually there are none.
-  void remove_outside(ParticleStore<T>& s) {
+  /// With `due` (quiet shots, find_due), only the shots listed there can be outside.
+  void remove_outside(ParticleStore<T>& s, const std::vector<std::uint32_t>* due = nullptr) {
     const std::size_t n = s.size();
     const DomainBounds domain = domain_bounds();
     const T *x = s.position.x(), *y = s.position.y(), *z = s.position.z();
     std::uint32_t outside = 0;
-    for (std::size_t i = 0; i < n; ++i) outside += !domain.contains(x[i], y[i], z[i]);
+    if (due)
+      for (const std::uint32_t i : *due) outside += !domain.contains(x[i], y[i], z[i]);
+    else
+      for (std::size_t i = 0; i < n; ++i) outside += !domain.contains(x[i], y[i], z[i]);
     if (outside == 0) return;
     for (std::size_t i = n; i-- > 0;) {
       if (domain.contains(x[i], y[i], z[i])) continue;
@@ -645,6 +664,9 @@ private:
       // this pass's order; the untouched episodes, about to end, go to the back.
       if (4 * misses > pair_order_.size()) shot_.reorder(pair_order_);
     }
+    // A pushed shot's velocity changes in the kicks: its quiet steps are over.
+    if (quiet_stamp_ == store_.changes())
+      for (const std::uint32_t i : forced_) wake_[i] = 0;
   }
 
   /// Analytic walls. A branch-free pass over the particle arrays (list_near_wall) lists the
@@ -689,6 +711,13 @@ private:
   /// the same formula) sets a flag (1 or 0, as a T) per shot, a second collects the set flags,
   /// skipping groups of eight that are all zero (most shots are far). Written as plain loops,
   /// GCC 12 kept the selects as branches and did not vectorise the pass for AVX2.
+  ///
+  /// Quiet shots: without gravity the shots no contact pushed fly straight at a constant
+  /// velocity, so a shot this test finds far stays far, and inside the domain, for as many
+  /// steps as its distance to both allows at its speed (quiet_steps). wake_[i] is the first
+  /// step at which shot i must be tested again; a pass over all shots fills it, and while the
+  /// particle set stays the same (quiet_stamp_) the next steps test only the shots due
+  /// (find_due), with the same formula. The list is the same as a pass over all would give.
   template <class Wall>
   std::size_t list_near_wall(const Wall& wall) {
     const std::size_t n = store_.size();
@@ -704,7 +733,6 @@ private:
       near_wall_.resize(8 * words);
       near_flag_.resize(8 * words);
       T* flag = near_flag_.data();
-      for (std::size_t i = n; i < 8 * words; ++i) flag[i] = T(0);
       const T two_dt = T(2) * settings_.time_step;
       const T margin = T(1024) * std::numeric_limits<T>::epsilon();
       const T *x = store_.position.x(), *y = store_.position.y(), *z = store_.position.z();
@@ -744,12 +772,31 @@ private:
         if constexpr (std::is_same_v<S, T>) flag[i] = near;
         else near.store_unaligned(flag + i);
       };
+      const double now = double(steps_);
+      std::uint32_t* out = near_wall_.data();
+      std::size_t count = 0;
+      if (quiet_ready()) {
+        for (const std::uint32_t i : due_) {
+          flag_shots.template operator()<T>(i);
+          const bool near = flag[i] != T(0);
+          out[count] = i;
+          count += near;
+          wake_[i] = now + 1 + (near ? 0 : quiet_steps(wall, i));
+        }
+        return count;
+      }
+      for (std::size_t i = n; i < 8 * words; ++i) flag[i] = T(0);
       using B = xsimd::batch<T>;
       std::size_t i = 0;
       for (; i + B::size <= n; i += B::size) flag_shots.template operator()<B>(i);
       for (; i < n; ++i) flag_shots.template operator()<T>(i);
-      std::uint32_t* out = near_wall_.data();
-      std::size_t count = 0;
+      if (!has_gravity_) {
+        wake_.resize(n);
+        for (std::size_t j = 0; j < n; ++j)
+          wake_[j] = now + 1 + (flag[j] != T(0) ? 0 : quiet_steps(wall, j));
+        quiet_stamp_ = store_.changes();
+        due_step_ = no_forced_list;  // this step's due_, if any, is from before a change
+      }
       for (std::size_t w = 0; w < words; ++w) {
         const T* f = flag + 8 * w;
         if (f[0] + f[1] + f[2] + f[3] + f[4] + f[5] + f[6] + f[7] == T(0)) continue;
@@ -760,6 +807,84 @@ private:
       }
       return count;
     }
+  }
+
+  /// Steps after this one for which shot i, flying straight on at its velocity, stays
+  /// inside the domain and far from the wall by list_near_wall's test: its distance to the
+  /// wall beyond that test's reach, or to the nearest domain bound if less, over the most its
+  /// step can cover along a path (dt (|vx| + |vy| + |vz|)). Relative slacks of 1e-9 cover the
+  /// test's margin and roundings, and the roundings of the drifts it predicts (under 2^20 of
+  /// them); a NaN gives 0.
+  template <class Wall>
+  double quiet_steps(const Wall& wall, std::size_t i) const {
+    using std::abs;
+    const T dt = settings_.time_step;
+    const T x = store_.position.x()[i], y = store_.position.y()[i], z = store_.position.z()[i];
+    const T path = abs(store_.velocity.x()[i]) + abs(store_.velocity.y()[i]) +
+                   abs(store_.velocity.z()[i]);
+    const T reach = store_.radius(i) + T(2) * dt * path;
+    T distance, scale = abs(x) + abs(y) + abs(z) + reach;
+    if constexpr (std::is_same_v<Wall, Box<T>>) {
+      const Vector3 p(x, y, z);
+      distance = (p - p.cwiseMax(wall.min_corner()).cwiseMin(wall.max_corner())).norm();
+    } else {
+      Vector3 point;
+      if constexpr (std::is_same_v<Wall, Plane<T>>) point = wall.point();
+      else point = wall.centre();
+      const Vector3 d = Vector3(x, y, z) - point;
+      distance = wall.normal().dot(d);
+      scale += d.cwiseAbs().sum();
+    }
+    const DomainBounds domain = domain_bounds();
+    const T bound = std::min({x - domain.lo[0], domain.hi[0] - x, y - domain.lo[1],
+                              domain.hi[1] - y, z - domain.lo[2], domain.hi[2] - z});
+    constexpr double slack = 1e-9, most = double(1 << 20);
+    const double room = std::min(double(distance) - double(reach) * (1 + slack), double(bound)) -
+                        slack * (double(scale) + std::abs(double(distance)));
+    if (!(room > 0)) return 0;
+    const double per_step = double(dt) * double(path) * (1 + slack);
+    return per_step > room / most ? std::floor(room / per_step) : most;
+  }
+
+  /// Whether this step's due_ lists every shot that is not quiet (list_near_wall).
+  [[nodiscard]] bool quiet_ready() const noexcept {
+    return due_step_ == steps_ && quiet_stamp_ == store_.changes();
+  }
+
+  /// Lists in due_, ascending, the shots whose quiet steps are over, when the wakes are valid
+  /// (the particle set unchanged since they were set); groups of shots none of which is due
+  /// are skipped at once.
+  void find_due() {
+    if (quiet_stamp_ != store_.changes()) return;
+    const std::size_t n = store_.size();
+    const double now = double(steps_);
+    using B = xsimd::batch<double>;
+    due_.resize(n + B::size);
+    std::uint32_t* out = due_.data();
+    std::size_t count = 0, i = 0;
+    for (; i + B::size <= n; i += B::size) {
+      if (!xsimd::any(B::load_unaligned(wake_.data() + i) <= B(now))) continue;
+      for (std::size_t k = i; k < i + B::size; ++k) {
+        out[count] = std::uint32_t(k);
+        count += wake_[k] <= now;
+      }
+    }
+    for (; i < n; ++i) {
+      out[count] = std::uint32_t(i);
+      count += wake_[i] <= now;
+    }
+    due_.resize(count);
+    due_step_ = steps_;
+  }
+
+  /// shots_to_check(): the due shots and the ones this step's contacts pushed.
+  void list_checked_shots() {
+    if (!quiet_ready()) return;
+    checked_.assign(due_.begin(), due_.end());
+    checked_.insert(checked_.end(), forced_.begin(), forced_.end());
+    std::sort(checked_.begin(), checked_.end());
+    checked_.erase(std::unique(checked_.begin(), checked_.end()), checked_.end());
+    checked_step_ = steps_;
   }
 
   /// A mesh target: every contact of each shot near the part, sampled by dt.
@@ -934,6 +1059,7 @@ private:
   void fly_active_ballistically(std::uint64_t k) {
     const T dt = settings_.time_step;
     fly_ballistically(store_, T(k) * dt);
+    quiet_stamp_ = no_forced_list;  // k steps in one: the wakes are set again at the next step
     steps_ += k;
     time_ = start_time_ + T(steps_) * dt;
     particle_steps_ += k * store_.size();
@@ -1389,6 +1515,7 @@ private:
         b.velocity += t * settings_.gravity;
         released_.push_back(id);
       }
+      if (quiet_stamp_ == store_.changes()) wake_[i] = 0;  // moved by its trajectory
       const T before = kinetic_energy_of(i);
       store_.position.set(i, b.position);
       store_.velocity.set(i, b.velocity);
@@ -1616,6 +1743,13 @@ private:
   std::vector<std::uint32_t> forced_;
   std::vector<unsigned char> forced_flag_;
   std::uint64_t forced_stamp_ = no_forced_list;
+  // Quiet shots (list_near_wall): the step at which each must be tested again, valid while
+  // the particle store's changes() equals quiet_stamp_; this step's due shots (found at step
+  // due_step_) and shots_to_check()'s list (checked_step_).
+  std::vector<double> wake_;
+  std::vector<std::uint32_t> due_, checked_;
+  std::uint64_t quiet_stamp_ = no_forced_list;
+  std::uint64_t due_step_ = no_forced_list, checked_step_ = no_forced_list;
   std::vector<SortedEntry> sorted_;
   std::vector<ParticleInit<T>> moving_;
   std::vector<id_type> moving_ids_;
