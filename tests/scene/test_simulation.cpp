@@ -463,7 +463,8 @@ TEST_CASE("quiet shots: a shot shots_to_check() leaves out only drifted, in the 
   // must have kept the velocity and angular velocity it had after the step before, moved by
   // dt times that velocity, and be inside the domain with an exact gap to the target beyond
   // the contact test's reach (2 dt |v|); most steps must have the list. A narrow jet at 75
-  // degrees (shot-shot contacts too), on each analytic wall, at a fixed step and multi-rate.
+  // degrees (shot-shot contacts too), on each analytic wall, at a fixed step (multi-rate
+  // stepping gives no list).
   const std::vector<TargetGeometry<double>> targets = {
       Rectangle<double>(V3::Zero(), V3::UnitZ(), V3::UnitX(), 15e-3, 15e-3),
       Box<double>(V3(-15e-3, -15e-3, -30e-3), V3(15e-3, 15e-3, 0)),
@@ -489,11 +490,12 @@ TEST_CASE("quiet shots: a shot shots_to_check() leaves out only drifted, in the 
       CHECK(record.failures == 0);
       CHECK(sim.observer<CollisionCounter>().shot_shot > 0);
       CHECK(sim.observer<CollisionCounter>().shot_target >= scale_shots);
-      // Most shots are left out, at most steps (multi-rate: of the few fine-stepped shots,
-      // whose set changes at most macro steps).
-      const std::size_t per_step = substeps == 0 ? 10 : 1;
-      CHECK(record.left_out > per_step * record.listed_steps);
-      CHECK(double(record.listed_steps) > (substeps == 0 ? 0.6 : 0.3) * double(record.steps));
+      if (substeps == 0) {  // most shots are left out, at most steps
+        CHECK(record.left_out > 10 * record.listed_steps);
+        CHECK(double(record.listed_steps) > 0.9 * double(record.steps));
+      } else {  // multi-rate stepping keeps the far shots out of the particle store itself
+        CHECK(record.listed_steps == 0);
+      }
     }
 }
 

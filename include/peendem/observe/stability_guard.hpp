@@ -33,6 +33,11 @@
 // test, OverlapGuard reads one value the force evaluation kept, EnergyGrowthGuard sums the
 // kinetic energy once per check_every_steps steps. The loops are branch-free; only a failing
 // check searches for the shot to name. Cost in the paper's scene: benchmarks/soak/RESULTS.md.
+// When the scene lists the shots a step may have changed (Simulation::shots_to_check(): no
+// gravity, an analytic wall), FiniteStateGuard and TunnellingGuard check only those: every
+// other shot kept the velocity with which it passed an earlier step and drifted, inside the
+// domain, far from the target. That relies on the guard seeing every step, as the scene's
+// observer does; the same shot is named as by a check of all.
 #pragma once
 
 #include <cmath>
@@ -115,7 +120,16 @@ struct FiniteStateGuard {
     const auto& s = sim.particles();
     if constexpr (requires { sim.shots_to_check(); })
       if (const auto* listed = sim.shots_to_check()) {
-        for (const std::uint32_t i : *listed) report(sim, i);
+        const T* const state[9] = {s.velocity.x(),         s.velocity.y(),
+                                   s.velocity.z(),         s.angular_velocity.x(),
+                                   s.angular_velocity.y(), s.angular_velocity.z(),
+                                   s.position.x(),         s.position.y(),
+                                   s.position.z()};
+        for (const std::uint32_t i : *listed) {
+          T zero_if_finite = T(0);
+          for (const T* a : state) zero_if_finite += a[i] * T(0);
+          if (!(zero_if_finite == T(0))) report(sim, i);
+        }
         check_ledger(sim);
         return;
       }

@@ -41,8 +41,10 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <iterator>
 #include <limits>
 #include <numbers>
+#include <span>
 #include <string>
 #include <tuple>
 #include <type_traits>
@@ -270,7 +272,7 @@ private:
     if (emit_now) take_emitted(time_);
     enter_pending();
     find_due();
-    remove_outside(store_, quiet_ready() ? &due_ : nullptr);
+    if (remove_outside(store_, quiet_ready())) find_due();  // indices moved
     pairs_.update(store_);
     evaluate_forces();
     end_episodes();
@@ -406,8 +408,8 @@ public:
   /// and it is inside the domain and farther from the target than that step's contact test
   /// looks (so neither touching nor behind it). The run-time guards, called after every step,
   /// check only these shots when the list is there: the others passed every check earlier.
-  /// Known after a fine step without gravity, with an analytic wall (Box, Plane, Rectangle) as
-  /// the target, while the particle set has not changed since the step before.
+  /// Known after a fine step without gravity or multi-rate stepping, with an analytic wall
+  /// (Box, Plane, Rectangle) as the target, from the second step on.
   [[nodiscard]] const std::vector<std::uint32_t>* shots_to_check() const noexcept {
     return checked_step_ == steps_ && quiet_stamp_ == store_.changes() ? &checked_ : nullptr;
   }
@@ -555,26 +557,49 @@ private:
   /// Removes the shots of s (the particle store or the ballistic one) outside the domain, from
   /// the last index down (a removal moves the last shot, already checked, into the hole). A
   /// vectorised count of the shots outside comes first: usually there are none.
-  /// With `due` (quiet shots, find_due), only the shots listed there can be outside.
-  void remove_outside(ParticleStore<T>& s, const std::vector<std::uint32_t>* due = nullptr) {
+  /// With `only_due` (quiet shots, find_due), only the shots due() lists can be outside.
+  /// Returns whether a shot was removed.
+  bool remove_outside(ParticleStore<T>& s, bool only_due = false) {
     const std::size_t n = s.size();
     const DomainBounds domain = domain_bounds();
     const T *x = s.position.x(), *y = s.position.y(), *z = s.position.z();
     std::uint32_t outside = 0;
-    if (due)
-      for (const std::uint32_t i : *due) outside += !domain.contains(x[i], y[i], z[i]);
+    if (only_due)
+      for (const std::uint32_t i : due()) outside += !domain.contains(x[i], y[i], z[i]);
     else
       for (std::size_t i = 0; i < n; ++i) outside += !domain.contains(x[i], y[i], z[i]);
-    if (outside == 0) return;
+    if (outside == 0) return false;
     for (std::size_t i = n; i-- > 0;) {
       if (domain.contains(x[i], y[i], z[i])) continue;
       require_finite_state(s, i);
       energy_.removed += kinetic_energy_of(s, i);
       ++shots_removed_;
       resolved_.erase(s.id(i));  // (a shot on a resolved contact is at the target; none flies)
-      s.remove_at(i);  // an open contact of this shot ends at this step's evaluation
+      // An open contact of this shot ends at this step's evaluation.
+      if (&s == &store_) remove_from_store(i);
+      else s.remove_at(i);
       x = s.position.x(), y = s.position.y(), z = s.position.z();
     }
+    return true;
+  }
+
+  /// The particle store's add and remove_at, with the quiet shots' wakes (list_near_wall)
+  /// kept valid: a new shot is due at once, and a removal moves the last shot's wake into the
+  /// hole, as the store moves the shot.
+  void add_to_store(const ParticleInit<T>& p, id_type id) {
+    const bool quiet = quiet_stamp_ == store_.changes();
+    store_.add(p, id);
+    if (!quiet) return;
+    wake_.push_back(0);
+    quiet_stamp_ = store_.changes();
+  }
+  void remove_from_store(std::size_t i) {
+    const bool quiet = quiet_stamp_ == store_.changes();
+    store_.remove_at(i);
+    if (!quiet) return;
+    wake_[i] = wake_.back();
+    wake_.pop_back();
+    quiet_stamp_ = store_.changes();
   }
 
   void note_overlap(T fraction, id_type id) noexcept {
@@ -776,7 +801,7 @@ private:
       std::uint32_t* out = near_wall_.data();
       std::size_t count = 0;
       if (quiet_ready()) {
-        for (const std::uint32_t i : due_) {
+        for (const std::uint32_t i : due()) {
           flag_shots.template operator()<T>(i);
           const bool near = flag[i] != T(0);
           out[count] = i;
@@ -790,12 +815,14 @@ private:
       std::size_t i = 0;
       for (; i + B::size <= n; i += B::size) flag_shots.template operator()<B>(i);
       for (; i < n; ++i) flag_shots.template operator()<T>(i);
-      if (!has_gravity_) {
+      // (Multi-rate stepping keeps the far shots out of the particle store already: its few
+      // fine-stepped shots are mostly near, and tracking them costs more than it saves.)
+      if (!has_gravity_ && !settings_.multi_rate.enabled()) {
         wake_.resize(n);
         for (std::size_t j = 0; j < n; ++j)
           wake_[j] = now + 1 + (flag[j] != T(0) ? 0 : quiet_steps(wall, j));
         quiet_stamp_ = store_.changes();
-        due_step_ = no_forced_list;  // this step's due_, if any, is from before a change
+        due_step_ = no_forced_list;  // this step's due(), if any, is from before a change
       }
       for (std::size_t w = 0; w < words; ++w) {
         const T* f = flag + 8 * w;
@@ -846,12 +873,16 @@ private:
     return per_step > room / most ? std::floor(room / per_step) : most;
   }
 
-  /// Whether this step's due_ lists every shot that is not quiet (list_near_wall).
+  /// This step's due shots (find_due).
+  [[nodiscard]] std::span<const std::uint32_t> due() const noexcept {
+    return {due_.data(), due_count_};
+  }
+  /// Whether this step's due() lists every shot that is not quiet (list_near_wall).
   [[nodiscard]] bool quiet_ready() const noexcept {
     return due_step_ == steps_ && quiet_stamp_ == store_.changes();
   }
 
-  /// Lists in due_, ascending, the shots whose quiet steps are over, when the wakes are valid
+  /// Lists in due(), ascending, the shots whose quiet steps are over, when the wakes are valid
   /// (the particle set unchanged since they were set); groups of shots none of which is due
   /// are skipped at once.
   void find_due() {
@@ -859,7 +890,7 @@ private:
     const std::size_t n = store_.size();
     const double now = double(steps_);
     using B = xsimd::batch<double>;
-    due_.resize(n + B::size);
+    if (due_.size() < n + B::size) due_.resize(n + B::size);  // room for the writes below
     std::uint32_t* out = due_.data();
     std::size_t count = 0, i = 0;
     for (; i + B::size <= n; i += B::size) {
@@ -873,17 +904,20 @@ private:
       out[count] = std::uint32_t(i);
       count += wake_[i] <= now;
     }
-    due_.resize(count);
+    due_count_ = count;
     due_step_ = steps_;
   }
 
-  /// shots_to_check(): the due shots and the ones this step's contacts pushed.
+  /// shots_to_check(): the due shots (ascending) and the ones this step's contacts pushed
+  /// (each once, in the order met), merged.
   void list_checked_shots() {
     if (!quiet_ready()) return;
-    checked_.assign(due_.begin(), due_.end());
-    checked_.insert(checked_.end(), forced_.begin(), forced_.end());
-    std::sort(checked_.begin(), checked_.end());
-    checked_.erase(std::unique(checked_.begin(), checked_.end()), checked_.end());
+    pushed_.assign(forced_.begin(), forced_.end());
+    std::sort(pushed_.begin(), pushed_.end());
+    checked_.clear();
+    const auto due_now = due();
+    std::set_union(due_now.begin(), due_now.end(), pushed_.begin(), pushed_.end(),
+                   std::back_inserter(checked_));
     checked_step_ = steps_;
   }
 
@@ -1138,7 +1172,7 @@ private:
       }
     }
     const std::size_t i = store_.size();
-    store_.add(now, p.id);
+    add_to_store(now, p.id);
     store_.force.set(i, store_.mass(i) * settings_.gravity);  // as an evaluation would give
     energy_.emitted += kinetic_energy_of(i);
     return true;
@@ -1219,11 +1253,11 @@ private:
     for (std::size_t i = na; i-- > 0;)
       if (!active_[i]) {
         ballistic_.add(store_.init_of(i), store_.id(i));
-        store_.remove_at(i);
+        remove_from_store(i);
       }
     for (std::size_t k = 0; k < moving.size(); ++k) {
       const std::size_t i = store_.size();
-      store_.add(moving[k], moving_ids_[k]);
+      add_to_store(moving[k], moving_ids_[k]);
       store_.force.set(i, store_.mass(i) * settings_.gravity);  // the last evaluation's force
     }
     // Indices changed: the open contacts' energy shares (kick) need the new ones.
@@ -1747,7 +1781,8 @@ private:
   // the particle store's changes() equals quiet_stamp_; this step's due shots (found at step
   // due_step_) and shots_to_check()'s list (checked_step_).
   std::vector<double> wake_;
-  std::vector<std::uint32_t> due_, checked_;
+  std::vector<std::uint32_t> due_, checked_, pushed_;
+  std::size_t due_count_ = 0;
   std::uint64_t quiet_stamp_ = no_forced_list;
   std::uint64_t due_step_ = no_forced_list, checked_step_ = no_forced_list;
   std::vector<SortedEntry> sorted_;
