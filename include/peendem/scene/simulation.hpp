@@ -14,6 +14,10 @@
 //   domain -> update pairs -> evaluate forces with the half-step velocities -> end finished
 //   contact episodes (observers) -> kick dt/2.
 // Emitted shots enter at the end of the drift, advanced ballistically by the emitter.
+// Without gravity only the shots a contact pushed are kicked, and at a fixed step with an
+// analytic wall only the shots that could be near the wall or the domain's bounds are tested
+// (quiet shots, list_near_wall); the guards then check only those and the pushed ones
+// (shots_to_check()). Both give what a pass over every shot gives, to the bit.
 //
 // Contact episodes. Shot-target contacts are keyed by the shot's stable id, shot-shot contacts
 // by the id pair, so swap-removal does not disturb them. At the first step in contact the
@@ -546,12 +550,16 @@ private:
 #endif
     for (std::size_t i = 0; i < n; ++i) {
       kick_shot(i);
-      if constexpr (and_drift) {
-        x[i] += dt * vx[i];
-        y[i] += dt * vy[i];
-        z[i] += dt * vz[i];
-      }
+      if constexpr (and_drift) drift_shot(x, y, z, vx, vy, vz, i, dt);
     }
+  }
+
+  /// The drift of shot i of the arrays by h: x += h v.
+  static void drift_shot(T* x, T* y, T* z, const T* vx, const T* vy, const T* vz, std::size_t i,
+                         T h) noexcept {
+    x[i] += h * vx[i];
+    y[i] += h * vy[i];
+    z[i] += h * vz[i];
   }
 
   /// Removes the shots of s (the particle store or the ballistic one) outside the domain, from
@@ -1106,13 +1114,17 @@ private:
   void fly_ballistically(ParticleStore<T>& s, T h) {
     if (!has_gravity_) {
       // What ballistic_advance gives with g = 0, x += h v (its added zeros change no value, at
-      // most the sign of a zero velocity component; the work is zero), one vectorised pass per
-      // component.
-      for (int c = 0; c < 3; ++c) {
-        T* x = s.position.component(c);
-        const T* v = s.velocity.component(c);
-        for (std::size_t i = 0; i < s.size(); ++i) x[i] += h * v[i];
-      }
+      // most the sign of a zero velocity component; the work is zero), in one vectorised pass
+      // (the six arrays do not overlap; the pragma spares the compiler's overlap tests).
+      T *x = s.position.x(), *y = s.position.y(), *z = s.position.z();
+      const T *vx = s.velocity.x(), *vy = s.velocity.y(), *vz = s.velocity.z();
+      const std::size_t n = s.size();
+#if defined(__clang__)
+#pragma clang loop vectorize(assume_safety)
+#elif defined(__GNUC__)
+#pragma GCC ivdep
+#endif
+      for (std::size_t i = 0; i < n; ++i) drift_shot(x, y, z, vx, vy, vz, i, h);
       return;
     }
     for (std::size_t i = 0; i < s.size(); ++i) {
