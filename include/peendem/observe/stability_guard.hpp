@@ -37,7 +37,9 @@
 // gravity, an analytic wall), FiniteStateGuard and TunnellingGuard check only those: every
 // other shot kept the velocity with which it passed an earlier step and drifted, inside the
 // domain, far from the target. That relies on the guard seeing every step, as the scene's
-// observer does; the same shot is named as by a check of all.
+// observer does. A shot that fails a check is always listed; a listed shot gets the exact
+// per-shot test directly (a check of all runs it only after its branch-free pre-test fails
+// for some shot, which can differ from it at the last rounding).
 #pragma once
 
 #include <cmath>
