@@ -394,7 +394,7 @@ struct QuietShotChecker {
   };
   struct Record {
     std::vector<std::pair<ParticleStore<double>::id_type, Seen>> before;  // sorted by id
-    std::size_t steps = 0, listed_steps = 0, left_out = 0, failures = 0;
+    std::size_t steps = 0, listed_steps = 0, present = 0, left_out = 0, failures = 0;
     std::string first_failure;
   };
   Record* record;
@@ -414,6 +414,7 @@ struct QuietShotChecker {
     };
     if (listed) {
       ++r.listed_steps;
+      r.present += p.size();
       std::vector<char> in(p.size(), 0);
       for (std::size_t k = 0; k < listed->size(); ++k) {
         const std::uint32_t i = (*listed)[k];
@@ -491,7 +492,7 @@ TEST_CASE("quiet shots: a shot shots_to_check() leaves out only drifted, in the 
       CHECK(sim.observer<CollisionCounter>().shot_shot > 0);
       CHECK(sim.observer<CollisionCounter>().shot_target >= scale_shots);
       if (substeps == 0) {  // most shots are left out, at most steps
-        CHECK(record.left_out > 10 * record.listed_steps);
+        CHECK(2 * record.left_out > record.present);
         CHECK(double(record.listed_steps) > 0.9 * double(record.steps));
       } else {  // multi-rate stepping keeps the far shots out of the particle store itself
         CHECK(record.listed_steps == 0);
