@@ -352,7 +352,8 @@ TEST_CASE("the same seed gives a byte-identical impact log; another seed does no
 TEST_CASE("without gravity only the pushed shots are kicked: the same log as clearing and kicking all") {
   // The scene clears and kicks only the shots a contact pushed while the particle store keeps
   // its shots; asking for mutable particles() makes it clear and kick every shot at the next
-  // step. Asked for every step, the run must give the same log to the byte.
+  // step, and the pair list measure every shot's move. Asked for every step, the run must
+  // give the same log to the byte.
   for (const int substeps : {0, 16}) {
     CAPTURE(substeps);
     const auto run = [&](bool every_shot_every_step) {
@@ -376,11 +377,19 @@ TEST_CASE("without gravity only the pushed shots are kicked: the same log as cle
       sim.observer<ImpactLog<double>>().write_csv(out);
       out << sim.observer<CollisionCounter>().shot_shot << ' '
           << sim.observer<CollisionCounter>().shot_target << '\n';
-      return out.str();
+      // The pair list's rebuilds and repairs: the same with its travel bound (kept while the
+      // particle store is left alone) as with a measurement at every step.
+      const auto& pairs = sim.pair_source();
+      out << pairs.rebuild_count() << ' ' << pairs.repair_count() << '\n';
+      return std::pair(out.str(), pairs.measurement_count());
     };
-    const std::string sparse = run(false), dense = run(true);
+    const auto [sparse, sparse_measurements] = run(false);
+    const auto [dense, dense_measurements] = run(true);
     CHECK(sparse.size() > ImpactLog<double>::csv_header().size() + 100);
     CHECK(sparse == dense);
+    // With this skin (0.1 R) half of it is ~2 steps' travel at 100 m/s: about every other
+    // step is spared (0.45-0.48 measured, in both builds' scene sizes).
+    if (substeps == 0) CHECK(5 * sparse_measurements < 3 * dense_measurements);
   }
 }
 

@@ -33,6 +33,10 @@ struct HashedCellListTestAccess {
   static void forbid_all_pairs(HashedCellList<T>& list) {
     list.allow_all_pairs_ = false;
   }
+  template <class T>
+  static void forbid_sweep(HashedCellList<T>& list) {
+    list.allow_sweep_ = false;
+  }
 };
 }  // namespace peendem::detail
 
@@ -196,6 +200,7 @@ TEST_CASE_TEMPLATE("random clouds match brute force", T, double, float) {
     CHECK(sparse.update(store));
     CHECK_FALSE(sparse.last_build().dense_grid);
     CHECK(list.last_build().dense_grid == c.dense_grid);
+    CHECK_FALSE(list.last_build().swept);  // ~2 n / slabs > sweep_window_limit: the cells
     const std::size_t inside = check_against_brute_force(list, store);
     CHECK(inside > 0);
     // Both key layouts give the same list.
@@ -218,6 +223,7 @@ TEST_CASE_TEMPLATE("very spread clouds: far clusters and loners, renumbered axes
     add_cloud(store, rng, 50, far(rng), 5e-3, 0.2e-3, 0.6e-3);
   add_cloud(store, rng, 300, -1e6, 2e6, 0.2e-3, 0.6e-3);
   HashedCellList<T> list{T(1e-4)};
+  peendem::detail::HashedCellListTestAccess::forbid_sweep(list);  // the renumbering is tested
   list.update(store);
   check_against_brute_force(list, store);
   CHECK(list.pairs().size() > 0);
@@ -259,6 +265,136 @@ TEST_CASE("a requested cell size is a lower bound: small is raised, large is kep
   check_against_brute_force(small, store);
   check_against_brute_force(large, store);
   CHECK(small.pairs().size() == large.pairs().size());
+}
+
+TEST_CASE_TEMPLATE("a stream of shots and a few spread particles take the sweep: the cell search's list",
+                   T, double, float) {
+  // A jet like the paper's: ~200 shots of R = 0.29 mm in an 8 mm x 20 mm cylinder, some of
+  // them in contact; and 40 particles spread over a metre with a few close pairs.
+  const double r = 0.29e-3, skin = 2 * r;
+  for (int scene = 0; scene < 2; ++scene) {
+    CAPTURE(scene);
+    std::mt19937_64 rng(41 + scene);
+    ParticleStore<T> store;
+    std::uniform_real_distribution<double> unit(0, 1);
+    if (scene == 0) {
+      for (int i = 0; i < 200; ++i) {
+        const double a = 2 * std::numbers::pi * unit(rng), rho = 4e-3 * std::sqrt(unit(rng));
+        const double z = 20e-3 * unit(rng);
+        store.add(sphere<T>(V3<T>(T(rho * std::cos(a)), T(rho * std::sin(a)), T(z)), T(r)));
+      }
+    } else {
+      for (int i = 0; i < 20; ++i) {
+        const V3<double> c(unit(rng) - 0.5, unit(rng) - 0.5, unit(rng) - 0.5);
+        store.add(sphere<T>(c.cast<T>(), T(r)));
+        store.add(sphere<T>((c + V3<double>(1.5 * r, 0.5 * r, 0)).cast<T>(), T(r)));
+      }
+    }
+    HashedCellList<T> list{T(skin)}, cells{T(skin)};
+    peendem::detail::HashedCellListTestAccess::forbid_sweep(cells);
+    REQUIRE(list.update(store));
+    REQUIRE(cells.update(store));
+    CHECK(list.last_build().swept);
+    CHECK_FALSE(cells.last_build().swept);
+    CHECK(check_against_brute_force(list, store) > 0);
+    // Equal radii: the same test on the same pairs, so the same list, in the same order.
+    REQUIRE(list.pairs().size() == cells.pairs().size());
+    CHECK(std::equal(list.pairs().first_data(), list.pairs().first_data() + list.pairs().size(),
+                     cells.pairs().first_data()));
+    CHECK(std::equal(list.pairs().second_data(), list.pairs().second_data() + list.pairs().size(),
+                     cells.pairs().second_data()));
+    if (scene == 1) CHECK(list.pairs().size() == 20);
+  }
+}
+
+TEST_CASE_TEMPLATE("a travel bound skips the measurement, never a rebuild or repair", T, double,
+                   float) {
+  // 300 particles random-walk with steps of at most 0.02 skin; now and then one is added or
+  // removed. One list is told the true largest step, one a bound 10x too large, one nothing:
+  // all three rebuild and repair at the same calls and hold the same list, and the bound
+  // spares most measurements.
+  std::mt19937_64 rng(17);
+  const double skin = 2e-4;
+  ParticleStore<T> store;
+  add_cloud(store, rng, 300, -0.004, 0.008, 0.2e-3, 0.4e-3);
+  HashedCellList<T> told{T(skin)}, loose{T(skin)}, measured{T(skin)};
+  std::uniform_real_distribution<double> unit(-1, 1);
+  std::size_t calls = 0, changes = 0;
+  for (int step = 0; step < 1500; ++step) {
+    CAPTURE(step);
+    double largest = 0;
+    for (std::size_t i = 0; i < store.size(); ++i) {
+      V3<double> d;
+      for (int a = 0; a < 3; ++a) d[a] = unit(rng) * 0.02 * skin / std::sqrt(3.0);
+      const V3<T> before = store.position[i];
+      store.position[i] += d.cast<T>();
+      largest = std::max(largest, double((V3<T>(store.position[i]) - before).norm()));
+    }
+    if (step % 97 == 50) add_cloud(store, rng, 1, -0.004, 0.008, 0.2e-3, 0.4e-3);
+    if (step % 89 == 30) store.remove_at(std::size_t(step) % store.size());
+    const T bound = T(largest * (1 + 1e-6));
+    const bool a = told.update(store, bound), b = loose.update(store, T(10) * bound),
+               c = measured.update(store);
+    ++calls;
+    changes += c;
+    REQUIRE(a == c);
+    REQUIRE(b == c);
+    if (c) {
+      REQUIRE(told.pairs().size() == measured.pairs().size());
+      CHECK(std::equal(told.pairs().second_data(),
+                       told.pairs().second_data() + told.pairs().size(),
+                       measured.pairs().second_data()));
+    }
+  }
+  // The Verlet guarantee holds on the bound: every pair touching now is listed.
+  std::size_t touching = 0;
+  for (std::uint32_t i = 0; i < store.size(); ++i)
+    for (std::uint32_t j = i + 1; j < store.size(); ++j) {
+      if (!(distance(store, i, j) < cutoff(store, i, j, 0.0))) continue;
+      ++touching;
+      bool listed = false;
+      for (std::size_t k = told.row_offsets()[i]; k < told.row_offsets()[i + 1]; ++k)
+        listed = listed || told.pairs().second(k) == j;
+      CHECK(listed);
+    }
+  CHECK(touching > 0);
+  CHECK(told.rebuild_count() == measured.rebuild_count());
+  CHECK(told.repair_count() == measured.repair_count());
+  CHECK(changes > 20);
+  CHECK(measured.measurement_count() > calls - 2 * changes - 1);
+  // Half the skin takes >= 25 steps of 0.02 skin: a measurement per rebuild, not per step.
+  CHECK(told.measurement_count() * 5 < measured.measurement_count());
+  CHECK(loose.measurement_count() < measured.measurement_count());
+  // A NaN bound measures.
+  const std::size_t before = told.measurement_count();
+  CHECK_FALSE(told.update(store, std::numeric_limits<T>::quiet_NaN()));
+  CHECK(told.measurement_count() == before + 1);
+}
+
+TEST_CASE("particle-set stamps: a copy keeps its stamp, a change never repeats one") {
+  std::mt19937_64 rng(23);
+  ParticleStore<double> a, b;
+  add_cloud(a, rng, 50, -0.002, 0.004, 0.2e-3, 0.4e-3);
+  add_cloud(b, rng, 50, -0.002, 0.004, 0.2e-3, 0.4e-3);
+  b.remove_at(3);
+  add_cloud(b, rng, 1, -0.002, 0.004, 0.2e-3, 0.4e-3);  // 52 changes, as a would have...
+  add_cloud(a, rng, 1, -0.002, 0.004, 0.2e-3, 0.4e-3);
+  a.remove_at(0);                                        // ... after two more
+  CHECK(a.size() == b.size());
+  CHECK(a.changes() != b.changes());
+  ParticleStore<double> c = b;
+  CHECK(c.changes() == b.changes());
+  // A list built on a, then a given b's particles (other ids, as many): a rebuild.
+  HashedCellList<double> list(1e-4);
+  REQUIRE(list.update(a));
+  CHECK_FALSE(list.update(a));
+  a = b;
+  CHECK(list.update(a));
+  HashedCellList<double> fresh(1e-4);
+  fresh.update(b);
+  REQUIRE(list.pairs().size() == fresh.pairs().size());
+  CHECK(std::equal(list.pairs().second_data(), list.pairs().second_data() + list.pairs().size(),
+                   fresh.pairs().second_data()));
 }
 
 TEST_CASE_TEMPLATE("Verlet guarantee: no rebuild below skin/2, every contact still listed", T,
@@ -479,10 +615,12 @@ TEST_CASE_TEMPLATE("a few particles (every pair tested, no cells): the cell sear
     add_cloud(store, rng, n, -1e-3, 2e-3, 0.3e-3, 0.6e-3);  // crowded: many pairs listed
     HashedCellList<T> list{T(2e-4)}, cells{T(2e-4)};
     peendem::detail::HashedCellListTestAccess::forbid_all_pairs(cells);
+    peendem::detail::HashedCellListTestAccess::forbid_sweep(cells);
     CHECK(list.update(store));
     CHECK(cells.update(store));
     check_against_brute_force(list, store);
-    CHECK((list.last_build().occupied_cells == 0) == (n <= limit));  // which path ran
+    // Which path ran: every pair, or else (13 particles, 2 slabs) the sweep.
+    CHECK((list.last_build().occupied_cells == 0 && !list.last_build().swept) == (n <= limit));
     REQUIRE(list.pairs().size() == cells.pairs().size());
     CHECK(std::equal(list.pairs().first_data(), list.pairs().first_data() + list.pairs().size(),
                      cells.pairs().first_data()));

@@ -8,6 +8,7 @@
 
 #include <Eigen/Core>
 #include <algorithm>
+#include <atomic>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -18,6 +19,14 @@
 #include "peendem/core/error.hpp"
 
 namespace peendem {
+
+namespace detail {
+/// A value no earlier call in the process returned (never 0, a new store's stamp).
+inline std::uint64_t next_particle_set_stamp() noexcept {
+  static std::atomic<std::uint64_t> last{0};
+  return last.fetch_add(1, std::memory_order_relaxed) + 1;
+}
+}  // namespace detail
 
 template <class T>
 using aligned_vector = std::vector<T, xsimd::aligned_allocator<T, 64>>;
@@ -112,7 +121,7 @@ public:
     }
     const std::size_t i = size();
     reserve(i + 1);
-    ++changes_;
+    changes_ = detail::next_particle_set_stamp();
     position.set(i, p.position);
     velocity.set(i, p.velocity);
     angular_velocity.set(i, p.angular_velocity);
@@ -147,7 +156,7 @@ public:
                                           " is outside the allowed range [0, " +
                                           std::to_string(size()) + ")");
     const std::size_t last = size() - 1;
-    ++changes_;
+    changes_ = detail::next_particle_set_stamp();
     index_of_id_.erase(id_[i]);
     if (i != last) {
       position.move(last, i);
@@ -192,8 +201,10 @@ public:
     torque.reserve(n, used);
   }
 
-  /// Counts the adds and removals so far: while it stays the same, every index still names
-  /// the same particle.
+  /// A stamp of the particle set: every add and removal takes a new value, never used before
+  /// in the process by any store, and a copy of the store keeps it. While it stays the same,
+  /// every index still names the same particle; two stores with equal stamps hold the same ids
+  /// at the same indices.
   [[nodiscard]] std::uint64_t changes() const noexcept { return changes_; }
 
   void clear_forces() noexcept {

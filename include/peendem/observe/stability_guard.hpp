@@ -93,18 +93,22 @@ std::string vector_text(const V& v) {
   return out.str();
 }
 
-/// 1 when any of the n values of any of the K arrays is NaN or infinite. One branch-free pass:
-/// x * 0 is (signed) zero only when x is finite, so the sum of the K products of an index is
-/// zero only when all K values are finite (the sum runs per index, so it vectorises across
-/// indices without reassociating anything).
+/// 1 when any of the K arrays' values at index i is NaN or infinite, without a branch: x * 0
+/// is (signed) zero only when x is finite, so the sum of the K products is zero only when all
+/// K values are finite.
+template <class T, std::size_t K>
+unsigned not_finite_at(const T* const (&arrays)[K], std::size_t i) noexcept {
+  T zero_if_finite = arrays[0][i] * T(0);
+  for (std::size_t k = 1; k < K; ++k) zero_if_finite += arrays[k][i] * T(0);
+  return unsigned(!(zero_if_finite == T(0)));
+}
+
+/// 1 when any of the n values of any of the K arrays is NaN or infinite, in one branch-free
+/// pass (the sum runs per index, so it vectorises across indices without reassociating).
 template <class T, std::size_t K>
 unsigned any_not_finite(const T* const (&arrays)[K], std::size_t n) noexcept {
   unsigned bad = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    T zero_if_finite = arrays[0][i] * T(0);
-    for (std::size_t k = 1; k < K; ++k) zero_if_finite += arrays[k][i] * T(0);
-    bad |= unsigned(!(zero_if_finite == T(0)));
-  }
+  for (std::size_t i = 0; i < n; ++i) bad |= not_finite_at(arrays, i);
   return bad;
 }
 
@@ -120,27 +124,19 @@ struct FiniteStateGuard {
   template <class Sim>
   void on_step(const Sim& sim) const {
     const auto& s = sim.particles();
-    if constexpr (requires { sim.shots_to_check(); })
-      if (const auto* listed = sim.shots_to_check()) {
-        const T* const state[9] = {s.velocity.x(),         s.velocity.y(),
-                                   s.velocity.z(),         s.angular_velocity.x(),
-                                   s.angular_velocity.y(), s.angular_velocity.z(),
-                                   s.position.x(),         s.position.y(),
-                                   s.position.z()};
-        for (const std::uint32_t i : *listed) {
-          T zero_if_finite = T(0);
-          for (const T* a : state) zero_if_finite += a[i] * T(0);
-          if (!(zero_if_finite == T(0))) report(sim, i);
-        }
-        check_ledger(sim);
-        return;
-      }
-    const std::size_t n = s.size();
     const T* const state[9] = {s.velocity.x(),         s.velocity.y(),
                                s.velocity.z(),         s.angular_velocity.x(),
                                s.angular_velocity.y(), s.angular_velocity.z(),
                                s.position.x(),         s.position.y(),
                                s.position.z()};
+    if constexpr (requires { sim.shots_to_check(); })
+      if (const auto* listed = sim.shots_to_check()) {
+        for (const std::uint32_t i : *listed)
+          if (detail::not_finite_at(state, i)) report(sim, i);
+        check_ledger(sim);
+        return;
+      }
+    const std::size_t n = s.size();
     if (!detail::any_not_finite(state, n)) {
       check_ledger(sim);
       return;

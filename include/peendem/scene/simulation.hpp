@@ -17,7 +17,9 @@
 // Without gravity only the shots a contact pushed are kicked, and at a fixed step with an
 // analytic wall only the shots that could be near the wall or the domain's bounds are tested
 // (quiet shots, list_near_wall); the guards then check only those and the pushed ones
-// (shots_to_check()). Both give what a pass over every shot gives, to the bit.
+// (shots_to_check()). Both give what a pass over every shot gives, to the bit. The pair list
+// then also gets a bound on each step's travel (update_pairs), so it measures the shots' moves
+// about once per rebuild rather than at every step, with the same rebuilds.
 //
 // Contact episodes. Shot-target contacts are keyed by the shot's stable id, shot-shot contacts
 // by the id pair, so swap-removal does not disturb them. At the first step in contact the
@@ -204,6 +206,9 @@ public:
   using id_type = typename ParticleStore<T>::id_type;
   static constexpr bool has_shot_shot = Pairs::needs_pairs;
   static constexpr bool counts_spots = Restitution::needs_spot_count;
+  /// Whether the pair source takes a bound on the shots' travel per update (HashedCellList).
+  static constexpr bool pairs_take_travel =
+      requires(Pairs& p, const ParticleStore<T>& s) { p.update(s, T(0)); };
 
   struct TargetStart {
     TargetImpact<T> impact;
@@ -277,7 +282,7 @@ private:
     enter_pending();
     find_due();
     if (remove_outside(store_, quiet_ready())) find_due();  // indices moved
-    pairs_.update(store_);
+    update_pairs();
     evaluate_forces();
     end_episodes();
     kick(dt / 2);
@@ -339,6 +344,7 @@ public:
       if constexpr (requires { pairs_.invalidate(); }) pairs_.invalidate();
       forced_stamp_ = no_forced_list;
       quiet_stamp_ = no_forced_list;
+      forget_speed_bound();
     }
   }
 
@@ -421,6 +427,7 @@ public:
   [[nodiscard]] ParticleStore<T>& particles() noexcept {
     forced_stamp_ = no_forced_list;  // the caller may set forces: the next steps clear them all
     quiet_stamp_ = no_forced_list;   // ... and states: every shot is looked at again
+    forget_speed_bound();            // ... and moves
     return store_;
   }
   [[nodiscard]] EmitterT& emitter() noexcept { return emitter_; }
@@ -540,9 +547,12 @@ private:
       // arithmetic on the pushed shots, then the drift of all of them with their new velocity
       // (no gravity here: the free flight's x += dt v).
       for (const std::uint32_t i : forced_) kick_shot(i);
+      if (speed_bound_known())
+        for (const std::uint32_t i : forced_) note_speed(i);
       if constexpr (and_drift) fly_ballistically(store_, dt);
       return;
     }
+    forget_speed_bound();
 #if defined(__clang__)
 #pragma clang loop vectorize(assume_safety)
 #elif defined(__GNUC__)
@@ -551,6 +561,78 @@ private:
     for (std::size_t i = 0; i < n; ++i) {
       kick_shot(i);
       if constexpr (and_drift) drift_shot(x, y, z, vx, vy, vz, i, dt);
+    }
+  }
+
+  /// The pair source's update. Without gravity or multi-rate stepping, a HashedCellList also
+  /// gets a bound on this step's travel, so it measures the shots' moves only when the bounds
+  /// since its last measurement could add up to half its skin (same list, same rebuilds).
+  /// The bound: dt times a bound on every shot's |vx| + |vy| + |vz| (kept by note_speed at
+  /// each change of a velocity: the kicks of the pushed shots, a new shot, a resolved contact's
+  /// sample; measured afresh after each rebuild or repair), plus the resolved contacts' jumps
+  /// (note_jump), a relative 1e-9, and 16 eps of the domain's largest coordinate for the
+  /// drift's rounding. Whatever else moves shots (mutable particles(), a checkpoint, a
+  /// ballistic jump, a kick of all shots) forgets the bound: the next update measures.
+  void update_pairs() {
+    if constexpr (pairs_take_travel) {
+      if (!has_gravity_ && !settings_.multi_rate.enabled()) {
+        bool changed;
+        if (travel_.speed_known) {
+          const DomainBounds domain = domain_bounds();
+          T scale = T(0);
+          for (int a = 0; a < 3; ++a)
+            scale = std::max({scale, std::abs(domain.lo[a]), std::abs(domain.hi[a])});
+          const T travel =
+              (settings_.time_step * travel_.speed_bound + travel_.jump) * T(1 + 1e-9) +
+              T(16) * std::numeric_limits<T>::epsilon() * scale;
+          changed = pairs_.update(store_, travel);
+        } else {
+          changed = pairs_.update(store_);
+        }
+        travel_.jump = T(0);
+        if (changed || !travel_.speed_known) measure_speed_bound();
+        return;
+      }
+    }
+    pairs_.update(store_);
+  }
+  /// Shot i's velocity changed: the bound takes its |vx| + |vy| + |vz| (a NaN poisons it).
+  void note_speed(std::size_t i) noexcept {
+    if constexpr (pairs_take_travel) {
+      const T path = std::abs(store_.velocity.x()[i]) + std::abs(store_.velocity.y()[i]) +
+                     std::abs(store_.velocity.z()[i]);
+      if (!(path <= travel_.speed_bound)) travel_.speed_bound = path;
+    }
+  }
+  /// A shot was moved by d other than by its drift.
+  void note_jump(const Vector3& d) noexcept {
+    if constexpr (pairs_take_travel) {
+      const T length = d.cwiseAbs().sum();
+      if (!(length <= travel_.jump)) travel_.jump = length;
+    }
+  }
+  void forget_speed_bound() noexcept {
+    if constexpr (pairs_take_travel) travel_.speed_known = false;
+  }
+  /// Whether the bound is kept (never with gravity or multi-rate stepping): note_speed and
+  /// note_jump are called only then.
+  [[nodiscard]] bool speed_bound_known() const noexcept {
+    if constexpr (pairs_take_travel) return travel_.speed_known;
+    else return false;
+  }
+  /// The bound from all shots' velocities now (NaN if one is NaN).
+  void measure_speed_bound() noexcept {
+    if constexpr (pairs_take_travel) {
+      const T *vx = store_.velocity.x(), *vy = store_.velocity.y(), *vz = store_.velocity.z();
+      T bound = T(0);
+      std::uint32_t not_numbers = 0;
+      for (std::size_t i = 0; i < store_.size(); ++i) {
+        const T path = std::abs(vx[i]) + std::abs(vy[i]) + std::abs(vz[i]);
+        bound = std::max(bound, path);
+        not_numbers += path != path;
+      }
+      travel_.speed_bound = not_numbers ? std::numeric_limits<T>::quiet_NaN() : bound;
+      travel_.speed_known = true;
     }
   }
 
@@ -597,6 +679,7 @@ private:
   void add_to_store(const ParticleInit<T>& p, id_type id) {
     const bool quiet = quiet_stamp_ == store_.changes();
     store_.add(p, id);
+    if (speed_bound_known()) note_speed(store_.size() - 1);
     if (!quiet) return;
     wake_.push_back(0);
     quiet_stamp_ = store_.changes();
@@ -771,10 +854,8 @@ private:
       const T *x = store_.position.x(), *y = store_.position.y(), *z = store_.position.z();
       const T *vx = store_.velocity.x(), *vy = store_.velocity.y(), *vz = store_.velocity.z();
       const T* r = store_.radius();
-      Vector3 lo, hi;  // Box: its corners; Plane, Rectangle: a point and the normal
-      if constexpr (std::is_same_v<Wall, Box<T>>) lo = wall.min_corner(), hi = wall.max_corner();
-      else if constexpr (std::is_same_v<Wall, Plane<T>>) lo = wall.point(), hi = wall.normal();
-      else lo = wall.centre(), hi = wall.normal();
+      const auto frame = wall_frame(wall);  // (no structured binding: the lambda below reads it)
+      const Vector3 lo = frame.first, hi = frame.second;
       // Shots i .. i + lanes of S (xsimd::batch<T> or T).
       const auto flag_shots = [&]<class S>(std::size_t i) {
         using std::abs;
@@ -850,6 +931,15 @@ private:
   /// step can cover along a path (dt (|vx| + |vy| + |vz|)). Relative slacks of 1e-9 cover the
   /// test's margin and roundings, and the roundings of the drifts it predicts (under 2^20 of
   /// them); a NaN gives 0.
+  /// list_near_wall's description of an analytic wall: a Box's corners; a Plane's or a
+  /// Rectangle's point (its centre) and normal.
+  template <class Wall>
+  static std::pair<Vector3, Vector3> wall_frame(const Wall& wall) {
+    if constexpr (std::is_same_v<Wall, Box<T>>) return {wall.min_corner(), wall.max_corner()};
+    else if constexpr (std::is_same_v<Wall, Plane<T>>) return {wall.point(), wall.normal()};
+    else return {wall.centre(), wall.normal()};
+  }
+
   template <class Wall>
   double quiet_steps(const Wall& wall, std::size_t i) const {
     using std::abs;
@@ -863,11 +953,9 @@ private:
       const Vector3 p(x, y, z);
       distance = (p - p.cwiseMax(wall.min_corner()).cwiseMin(wall.max_corner())).norm();
     } else {
-      Vector3 point;
-      if constexpr (std::is_same_v<Wall, Plane<T>>) point = wall.point();
-      else point = wall.centre();
+      const auto [point, normal] = wall_frame(wall);
       const Vector3 d = Vector3(x, y, z) - point;
-      distance = wall.normal().dot(d);
+      distance = normal.dot(d);
       scale += d.cwiseAbs().sum();
     }
     const DomainBounds domain = domain_bounds();
@@ -1102,6 +1190,7 @@ private:
     const T dt = settings_.time_step;
     fly_ballistically(store_, T(k) * dt);
     quiet_stamp_ = no_forced_list;  // k steps in one: the wakes are set again at the next step
+    forget_speed_bound();
     steps_ += k;
     time_ = start_time_ + T(steps_) * dt;
     particle_steps_ += k * store_.size();
@@ -1563,9 +1652,11 @@ private:
       }
       if (quiet_stamp_ == store_.changes()) wake_[i] = 0;  // moved by its trajectory
       const T before = kinetic_energy_of(i);
+      if (speed_bound_known()) note_jump(Vector3(b.position - store_.position[i]));
       store_.position.set(i, b.position);
       store_.velocity.set(i, b.velocity);
       store_.angular_velocity.set(i, b.angular_velocity);
+      if (speed_bound_known()) note_speed(i);
       const T w = kinetic_energy_of(i) - before;
       c.work += w;
       energy_.shot_target_work += w;
@@ -1797,6 +1888,15 @@ private:
   std::size_t due_count_ = 0;
   std::uint64_t quiet_stamp_ = no_forced_list;
   std::uint64_t due_step_ = no_forced_list, checked_step_ = no_forced_list;
+  // update_pairs' travel bound: while speed_known, speed_bound bounds every shot's
+  // |vx| + |vy| + |vz| in the particle store; jump is this step's largest non-drift move.
+  struct TravelBound {
+    bool speed_known = false;
+    T speed_bound = T(0);
+    T jump = T(0);
+  };
+  [[no_unique_address]] std::conditional_t<pairs_take_travel, TravelBound, detail::Empty<5>>
+      travel_{};
   std::vector<SortedEntry> sorted_;
   std::vector<ParticleInit<T>> moving_;
   std::vector<id_type> moving_ids_;

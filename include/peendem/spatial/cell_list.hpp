@@ -15,6 +15,12 @@
 //     moves forward (no random look-ups), and each candidate pair is met exactly once;
 //  5. pairs, packed as one integer (first, second), are radix-sorted: the list is i-major and a
 //     build's list depends on the input only, not on the storage order of cells (deterministic).
+// Sweep: a cloud that is thin along one axis for its count (a stream of shots, a few
+// particles spread wide) skips the cells too. The particles are sorted by their slab along
+// the axis of their largest variance (the cell index along it), and each is tested against the later particles of its
+// own slab and of the next one, which holds every candidate once. It is taken when these
+// windows hold at most sweep_window_limit particles per particle on average (checked before
+// the search); a dense bed keeps the cell search, whose windows are 27 cells, not 2 slabs.
 // Up to brute_force_limit (12) particles, a build skips the cells and tests every pair i < j
 // with the same criterion, giving the same i-major list (a multi-rate scene's few active shots
 // rebuild often).
@@ -23,7 +29,16 @@
 // the last build (its reference position), two particles now closer than r_i + r_j were closer
 // than r_i + r_j + skin then, so every contact is still in the list. ParticleStore never reuses
 // an id, so an id array equal to the one at the last build means the same particles at the same
-// indices. Radii are fixed per id, so they need no check.
+// indices. Radii are fixed per id, so they need no check. A store's changes() stamp equal to
+// the one at the last build or repair says the same without reading the ids.
+//
+// Travel bound: `update(store, travel)` takes the caller's bound on how far (m) any particle
+// moved since the previous update. The list keeps the sum of these bounds since it last
+// measured the displacements (the measured largest one, or 0 after a build), and skips the
+// measurement while that sum stays below skin/2 (a relative 1e-9 under it, so that a skipped
+// test is one the measurement would have passed too): the list, its rebuilds and repairs are
+// exactly those of `update(store)`. A scene with no particle faster than about
+// skin / (2 dt) then measures once per rebuild instead of once per step.
 //
 // Repair: when only the particle set changed (a stream's shot emitted or removed), `update`
 // repairs the list instead of rebuilding it, provided every remaining particle is still within
@@ -47,6 +62,7 @@
 #include <string>
 #include <utility>
 #include <vector>
+#include <xsimd/xsimd.hpp>
 
 #include "peendem/core/error.hpp"
 #include "peendem/core/particles.hpp"
@@ -76,6 +92,7 @@ public:
     int key_bits = 0;                 ///< bits of the cell key in use
     bool dense_grid = false;          ///< keys index the bounding box of cells (else sparse)
     double cell_size = 0;             ///< m, as used
+    bool swept = false;               ///< built by the sweep along one axis (see the header)
   };
 
   /// skin: extra search distance (m), finite, >= 0. The cell size follows the particles.
@@ -91,34 +108,24 @@ public:
   /// Rebuilds if `needs_rebuild(store)`, or repairs the list when only the particle set changed
   /// (see the header); returns whether the list changed.
   bool update(const ParticleStore<T>& store) {
-    if (!needs_rebuild(store)) return false;
-    if (!repair(store)) build(store);
-    return true;
+    travel_ = std::numeric_limits<T>::infinity();  // unknown: measure
+    return update_measuring(store);
+  }
+
+  /// As update(store), given `travel` (m): a bound on how far any particle moved since the
+  /// previous update (see the header). A NaN or infinite bound measures, as update(store).
+  bool update(const ParticleStore<T>& store, T travel) {
+    travel_ += travel;
+    if (built_ && !invalidated_ && travel_ <= trusted_travel() && same_particles(store))
+      return false;
+    return update_measuring(store);
   }
 
   /// True before the first build, after `invalidate()`, when the particle ids differ from the
   /// last build (count, order or identity), or when a particle moved more than skin/2 since.
   [[nodiscard]] bool needs_rebuild(const ParticleStore<T>& store) const noexcept {
-    if (!built_ || invalidated_) return true;
-    const std::size_t n = store.size();
-    if (n != ids_.size() || !std::equal(ids_.begin(), ids_.end(), store.id())) return true;
-    const T half_skin = skin_ / T(2);
-    const T limit = half_skin * half_skin;
-    const T* x = store.position.x();
-    const T* y = store.position.y();
-    const T* z = store.position.z();
-    const T *rx = ref_x_.data(), *ry = ref_y_.data(), *rz = ref_z_.data();
-    constexpr std::size_t block = 512;  // branch-free inner loop, early exit per block
-    for (std::size_t begin = 0; begin < n; begin += block) {
-      const std::size_t end = std::min(n, begin + block);
-      std::uint32_t moved = 0;  // a count, not a bool: the compiler vectorises the sum
-      for (std::size_t i = begin; i < end; ++i) {
-        const T dx = x[i] - rx[i], dy = y[i] - ry[i], dz = z[i] - rz[i];
-        moved += !(dx * dx + dy * dy + dz * dz <= limit);  // NaN counts: build() reports it
-      }
-      if (moved) return true;
-    }
-    return false;
+    if (!built_ || invalidated_ || !same_particles(store)) return true;
+    return !(largest_move_squared(store) <= half_skin_squared());
   }
 
   /// Forces a rebuild at the next `update` (the previous list is still kept for history).
@@ -158,6 +165,8 @@ public:
     ids_.swap(previous_ids_);
     had_previous_ = built_;
     ids_.assign(store.id(), store.id() + n);
+    ids_stamp_ = store.changes();
+    travel_ = T(0);
     ref_x_.assign(position[0], position[0] + n);
     ref_y_.assign(position[1], position[1] + n);
     ref_z_.assign(position[2], position[2] + n);
@@ -178,6 +187,7 @@ public:
       constexpr double limit = 4503599627370496.0;  // 2^52: exact in double, no overflow below
       return static_cast<std::int64_t>(std::clamp(std::floor(v * inverse_h), -limit, limit));
     };
+    if (allow_sweep_ && build_by_sweep(store, h, lo, hi, cell_of)) return;
 
     // Key layout: per axis, the cell relative to the lowest one, +1 so that the neighbours
     // at -1 and +1 are representable without borrowing from the next field.
@@ -407,6 +417,9 @@ public:
   /// Up to this many particles a build tests every pair instead of sorting them into cells
   /// (the same list, in the same order; a multi-rate scene's few active shots rebuild often).
   static constexpr std::size_t brute_force_limit = 12;
+  /// The sweep (see the header) is taken while its windows hold at most this many particles
+  /// per particle on average.
+  static constexpr std::size_t sweep_window_limit = 32;
 
   /// A repair adds at most this many particles (each is tested against all the others).
   static constexpr std::size_t repair_addition_limit = 16;
@@ -419,9 +432,68 @@ public:
   [[nodiscard]] std::size_t rebuild_count() const noexcept { return rebuild_count_; }
   /// Repairs so far (particle set changed, list kept; see the header).
   [[nodiscard]] std::size_t repair_count() const noexcept { return repair_count_; }
+  /// Updates so far that measured the particles' moves (the others: the travel bound, or a
+  /// first build, a changed particle set or invalidate() settled them).
+  [[nodiscard]] std::size_t measurement_count() const noexcept { return measurement_count_; }
   [[nodiscard]] const BuildStats& last_build() const noexcept { return stats_; }
 
 private:
+  [[nodiscard]] T half_skin_squared() const noexcept { return (skin_ / T(2)) * (skin_ / T(2)); }
+  /// The largest travel_ that skips the measurement: skin/2, a relative 1e-9 under it.
+  [[nodiscard]] T trusted_travel() const noexcept { return skin_ / T(2) * T(1 - 1e-9); }
+
+  /// The particles at the indices are the ones of the last build or repair: the store's stamp
+  /// as then, or else the same ids (then the stamp is remembered).
+  [[nodiscard]] bool same_particles(const ParticleStore<T>& store) const noexcept {
+    if (store.size() != ids_.size()) return false;
+    if (store.changes() == ids_stamp_) return true;
+    if (!std::equal(ids_.begin(), ids_.end(), store.id())) return false;
+    ids_stamp_ = store.changes();
+    return true;
+  }
+
+  /// The largest squared distance of a particle from its reference (the same particles as at
+  /// the last build), NaN if a position is NaN; stops early once one exceeds skin/2.
+  [[nodiscard]] T largest_move_squared(const ParticleStore<T>& store) const noexcept {
+    const std::size_t n = store.size();
+    const T limit = half_skin_squared();
+    const T* x = store.position.x();
+    const T* y = store.position.y();
+    const T* z = store.position.z();
+    const T *rx = ref_x_.data(), *ry = ref_y_.data(), *rz = ref_z_.data();
+    T largest = T(0);
+    constexpr std::size_t block = 512;  // branch-free inner loop, early exit per block
+    for (std::size_t begin = 0; begin < n; begin += block) {
+      const std::size_t end = std::min(n, begin + block);
+      T block_largest = T(0);
+      std::uint32_t moved = 0;  // a count, not a bool: the compiler vectorises the sum
+      for (std::size_t i = begin; i < end; ++i) {
+        const T dx = x[i] - rx[i], dy = y[i] - ry[i], dz = z[i] - rz[i];
+        const T d2 = dx * dx + dy * dy + dz * dz;
+        moved += !(d2 <= limit);  // NaN counts: build() reports it
+        block_largest = std::max(block_largest, d2);
+      }
+      if (moved) return std::numeric_limits<T>::quiet_NaN();
+      largest = std::max(largest, block_largest);
+    }
+    return largest;
+  }
+
+  /// update(store) once the travel bound has not settled it: measures the displacements and
+  /// keeps the list, repairs or rebuilds it.
+  bool update_measuring(const ParticleStore<T>& store) {
+    if (built_ && !invalidated_ && same_particles(store)) {
+      ++measurement_count_;
+      const T largest = largest_move_squared(store);
+      if (largest <= half_skin_squared()) {
+        travel_ = std::sqrt(largest) * T(1 + 1e-12);  // the square root's rounding, and more
+        return false;
+      }
+    }
+    if (!repair(store)) build(store);
+    return true;
+  }
+
   /// Sorts the first `pair_count` packed codes of found_ i-major (they sort as integers) and
   /// unpacks them into the list and its row offsets.
   void take_found_pairs(std::size_t pair_count, int index_bits, std::size_t n) {
@@ -444,7 +516,7 @@ private:
     const std::size_t n = store.size(), m = ids_.size();
     if (!built_ || invalidated_ || !allow_repair_) return false;
     if (allow_all_pairs_ && n <= brute_force_limit) return false;  // a build is as cheap
-    if (n == m && std::equal(ids_.begin(), ids_.end(), store.id())) return false;  // moved
+    if (same_particles(store)) return false;  // the same particles, moved: rebuild
     constexpr std::uint32_t none = std::numeric_limits<std::uint32_t>::max();
     // Old index -> current index (none: removed) and back (none: new), by id; a removal moves
     // one particle, so most particles keep their index and need no look-up.
@@ -463,7 +535,8 @@ private:
     const T* x = store.position.x();
     const T* y = store.position.y();
     const T* z = store.position.z();
-    const T half_skin = skin_ / T(2), limit = half_skin * half_skin;
+    const T limit = half_skin_squared();
+    T largest = T(0);  // squared move of a kept particle
     spare_ref_x_.resize(n);
     spare_ref_y_.resize(n);
     spare_ref_z_.resize(n);
@@ -478,7 +551,9 @@ private:
         continue;
       }
       const T dx = x[c] - ref_x_[o], dy = y[c] - ref_y_[o], dz = z[c] - ref_z_[o];
-      if (!(dx * dx + dy * dy + dz * dz <= limit)) return false;
+      const T d2 = dx * dx + dy * dy + dz * dz;
+      if (!(d2 <= limit)) return false;
+      largest = std::max(largest, d2);
       spare_ref_x_[c] = ref_x_[o], spare_ref_y_[c] = ref_y_[o], spare_ref_z_[c] = ref_z_[o];
     }
 
@@ -514,11 +589,115 @@ private:
     ids_.swap(previous_ids_);
     had_previous_ = true;
     ids_.assign(id, id + n);
+    ids_stamp_ = store.changes();
+    travel_ = std::sqrt(largest) * T(1 + 1e-12);  // new particles are at their references
     ref_x_.swap(spare_ref_x_);
     ref_y_.swap(spare_ref_y_);
     ref_z_.swap(spare_ref_z_);
     take_found_pairs(count, index_bits, n);
     ++repair_count_;
+    return true;
+  }
+
+  /// The sweep of the header; false (nothing built) when its windows would be too full.
+  template <class CellOf>
+  bool build_by_sweep(const ParticleStore<T>& store, double h, const double* lo,
+                      const double* hi, const CellOf& cell_of) {
+    const std::size_t n = store.size();
+    // The axis along which the particles spread most (largest variance, not the widest
+    // bounding box, which one stray particle sets).
+    int axis = 0;
+    double spread[3];
+    for (int a = 0; a < 3; ++a) {
+      const T* c = store.position.component(a);
+      double sum = 0, sum_squares = 0;
+      for (std::size_t i = 0; i < n; ++i) {
+        const double v = double(c[i]) - lo[a];
+        sum += v;
+        sum_squares += v * v;
+      }
+      spread[a] = sum_squares - sum * sum / double(n);
+      if (spread[a] > spread[axis]) axis = a;
+    }
+    const std::int64_t first_slab = cell_of(lo[axis]);
+    const std::uint64_t last_slab = std::uint64_t(cell_of(hi[axis]) - first_slab);
+    // Spread evenly, the windows would hold ~2 n / slabs: too many already, keep the cells.
+    if (2.0 * double(n) > double(sweep_window_limit) * (double(last_slab) + 1)) return false;
+    const T* coordinate = store.position.component(axis);
+    keys_.resize(n);
+    order_.resize(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      keys_[i] = std::uint64_t(cell_of(double(coordinate[i])) - first_slab);
+      order_[i] = static_cast<std::uint32_t>(i);
+    }
+    detail::radix_sort(keys_, spare_keys_, &order_, &spare_order_, n,
+                       int(std::bit_width(last_slab)), histogram_);
+    // The windows' sizes: particles after p in its slab and in the next one.
+    const std::uint64_t* key = keys_.data();
+    std::size_t window_sum = 0;
+    for (std::size_t p = 0, e = 0; p < n; ++p) {
+      e = std::max(e, p + 1);
+      while (e < n && key[e] <= key[p] + 1) ++e;
+      window_sum += e - p - 1;
+    }
+    if (window_sum > sweep_window_limit * n) return false;
+
+    sorted_x_.resize(n);
+    sorted_y_.resize(n);
+    sorted_z_.resize(n);
+    sorted_radius_.resize(n);
+    const T *x = store.position.x(), *y = store.position.y(), *z = store.position.z();
+    const T* radius = store.radius();
+    for (std::size_t p = 0; p < n; ++p) {
+      const std::uint32_t i = order_[p];
+      sorted_x_[p] = x[i];
+      sorted_y_[p] = y[i];
+      sorted_z_[p] = z[i];
+      sorted_radius_[p] = radius[i];
+    }
+    const int index_bits = std::max(1, int(std::bit_width(n)));
+    if (found_.size() < window_sum) found_.resize(std::max(2 * found_.size(), window_sum + 1024));
+    std::uint64_t* out = found_.data();
+    std::size_t count = 0;
+    const T *sx = sorted_x_.data(), *sy = sorted_y_.data(), *sz = sorted_z_.data();
+    const T* sr = sorted_radius_.data();
+    const std::uint32_t* index = order_.data();
+    using B = xsimd::batch<T>;
+    for (std::size_t p = 0, e = 0; p < n; ++p) {
+      e = std::max(e, p + 1);
+      while (e < n && key[e] <= key[p] + 1) ++e;
+      const T xp = sx[p], yp = sy[p], zp = sz[p], rp = sr[p] + skin_;
+      const std::uint64_t ip = index[p];
+      // The cell search's test of p against q .. q + lanes of S (a batch, or T).
+      const auto within = [&]<class S>(std::size_t q) {
+        const auto load = [q](const T* a) {
+          if constexpr (std::is_same_v<S, T>) return a[q];
+          else return S::load_unaligned(a + q);
+        };
+        const S dx = S(xp) - load(sx), dy = S(yp) - load(sy), dz = S(zp) - load(sz);
+        const S cutoff = S(rp) + load(sr);
+        return dx * dx + dy * dy + dz * dz < cutoff * cutoff;
+      };
+      const auto keep = [&](std::size_t q, bool near) {
+        const std::uint64_t iq = index[q];
+        out[count] = ip < iq ? ip << index_bits | iq : iq << index_bits | ip;
+        count += near;
+      };
+      std::size_t q = p + 1;
+      for (; q + B::size <= e; q += B::size) {  // most batches hold no candidate
+        const auto near = within.template operator()<B>(q);
+        if (!xsimd::any(near)) continue;
+        alignas(64) T flag[B::size];
+        xsimd::select(near, B(T(1)), B(T(0))).store_aligned(flag);
+        for (std::size_t k = 0; k < B::size; ++k) keep(q + k, flag[k] != T(0));
+      }
+      for (; q < e; ++q) keep(q, within.template operator()<T>(q));
+    }
+    take_found_pairs(count, index_bits, n);
+    built_ = true;
+    invalidated_ = false;
+    ++rebuild_count_;
+    stats_ = {n, count, 0, 0, 0, int(std::bit_width(last_slab)), false, h, true};
     return true;
   }
 
@@ -573,17 +752,21 @@ private:
   bool had_previous_ = false;
   std::size_t rebuild_count_ = 0;
   std::size_t repair_count_ = 0;
+  std::size_t measurement_count_ = 0;
   BuildStats stats_;
 
   // State at the last build: reference positions and ids (for needs_rebuild) and the list.
   std::vector<T> ref_x_, ref_y_, ref_z_;
   std::vector<id_type> ids_, previous_ids_;
+  mutable std::uint64_t ids_stamp_ = std::numeric_limits<std::uint64_t>::max();  // of ids_
+  T travel_ = std::numeric_limits<T>::infinity();  // bound on the largest move (update)
   std::vector<std::uint32_t> first_, second_, previous_first_, previous_second_;
   std::vector<std::size_t> row_start_;
 
   int key_bit_budget_ = 64;  // lowered only by tests, to reach the cell-merging path
   bool allow_dense_ = true;  // cleared only by tests, to reach the sparse path
   bool allow_all_pairs_ = true;  // cleared only by tests, to reach the cell search for few
+  bool allow_sweep_ = true;      // cleared only by tests, to reach the cell search for sparse
   bool allow_repair_ = true;     // set_repairs_enabled
   friend struct detail::HashedCellListTestAccess;
 
