@@ -570,9 +570,10 @@ private:
   /// The bound: dt times a bound on every shot's |vx| + |vy| + |vz| (kept by note_speed at
   /// each change of a velocity: the kicks of the pushed shots, a new shot, a resolved contact's
   /// sample; measured afresh after each rebuild or repair), plus the resolved contacts' jumps
-  /// (note_jump), a relative 1e-9, and 16 eps of the domain's largest coordinate for the
-  /// drift's rounding. Whatever else moves shots (mutable particles(), a checkpoint, a
-  /// ballistic jump, a kick of all shots) forgets the bound: the next update measures.
+  /// (note_jump), a relative 1e-9 (64 eps for float), and 16 eps of the domain's largest
+  /// coordinate for the drift's rounding. Whatever else moves shots (mutable particles(), a
+  /// checkpoint, a ballistic jump, a kick of all shots) forgets the bound: the next update
+  /// measures.
   void update_pairs() {
     if constexpr (pairs_take_travel) {
       if (!has_gravity_ && !settings_.multi_rate.enabled()) {
@@ -582,9 +583,11 @@ private:
           T scale = T(0);
           for (int a = 0; a < 3; ++a)
             scale = std::max({scale, std::abs(domain.lo[a]), std::abs(domain.hi[a])});
+          const T eps = std::numeric_limits<T>::epsilon();
+          const T slack = std::max(T(1e-9), T(64) * eps);  // (1e-9 is below a float's eps)
           const T travel =
-              (settings_.time_step * travel_.speed_bound + travel_.jump) * T(1 + 1e-9) +
-              T(16) * std::numeric_limits<T>::epsilon() * scale;
+              (settings_.time_step * travel_.speed_bound + travel_.jump) * (T(1) + slack) +
+              T(16) * eps * scale;
           changed = pairs_.update(store_, travel);
         } else {
           changed = pairs_.update(store_);

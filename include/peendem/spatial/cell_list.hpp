@@ -17,10 +17,10 @@
 //     build's list depends on the input only, not on the storage order of cells (deterministic).
 // Sweep: a cloud that is thin along one axis for its count (a stream of shots, a few
 // particles spread wide) skips the cells too. The particles are sorted by their slab along
-// the axis of their largest variance (the cell index along it), and each is tested against the later particles of its
-// own slab and of the next one, which holds every candidate once. It is taken when these
-// windows hold at most sweep_window_limit particles per particle on average (checked before
-// the search); a dense bed keeps the cell search, whose windows are 27 cells, not 2 slabs.
+// the axis of their largest variance (the cell index along it), and each is tested against
+// the later particles of its own slab and of the next one, which holds every candidate once.
+// It is taken when these windows hold at most sweep_window_limit particles per particle on
+// average (checked before the search); a dense bed keeps the cell search.
 // Up to brute_force_limit (12) particles, a build skips the cells and tests every pair i < j
 // with the same criterion, giving the same i-major list (a multi-rate scene's few active shots
 // rebuild often).
@@ -35,7 +35,7 @@
 // Travel bound: `update(store, travel)` takes the caller's bound on how far (m) any particle
 // moved since the previous update. The list keeps the sum of these bounds since it last
 // measured the displacements (the measured largest one, or 0 after a build), and skips the
-// measurement while that sum stays below skin/2 (a relative 1e-9 under it, so that a skipped
+// measurement while that sum stays below skin/2 (a relative 64 eps under it, so that a skipped
 // test is one the measurement would have passed too): the list, its rebuilds and repairs are
 // exactly those of `update(store)`. A scene with no particle faster than about
 // skin / (2 dt) then measures once per rebuild instead of once per step.
@@ -439,8 +439,16 @@ public:
 
 private:
   [[nodiscard]] T half_skin_squared() const noexcept { return (skin_ / T(2)) * (skin_ / T(2)); }
-  /// The largest travel_ that skips the measurement: skin/2, a relative 1e-9 under it.
-  [[nodiscard]] T trusted_travel() const noexcept { return skin_ / T(2) * T(1 - 1e-9); }
+  /// The largest travel_ that skips the measurement: skin/2, a relative 64 eps under it (the
+  /// measurement's own rounding is a few eps).
+  [[nodiscard]] T trusted_travel() const noexcept {
+    return skin_ / T(2) * (T(1) - T(64) * std::numeric_limits<T>::epsilon());
+  }
+  /// A bound on the largest move from a measured squared one: its square root, raised by 16
+  /// eps for the roundings of both.
+  [[nodiscard]] static T travel_from(T largest_squared) noexcept {
+    return std::sqrt(largest_squared) * (T(1) + T(16) * std::numeric_limits<T>::epsilon());
+  }
 
   /// The particles at the indices are the ones of the last build or repair: the store's stamp
   /// as then, or else the same ids (then the stamp is remembered).
@@ -486,7 +494,7 @@ private:
       ++measurement_count_;
       const T largest = largest_move_squared(store);
       if (largest <= half_skin_squared()) {
-        travel_ = std::sqrt(largest) * T(1 + 1e-12);  // the square root's rounding, and more
+        travel_ = travel_from(largest);
         return false;
       }
     }
@@ -590,7 +598,7 @@ private:
     had_previous_ = true;
     ids_.assign(id, id + n);
     ids_stamp_ = store.changes();
-    travel_ = std::sqrt(largest) * T(1 + 1e-12);  // new particles are at their references
+    travel_ = travel_from(largest);  // new particles are at their references
     ref_x_.swap(spare_ref_x_);
     ref_y_.swap(spare_ref_y_);
     ref_z_.swap(spare_ref_z_);
