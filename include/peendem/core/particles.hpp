@@ -204,7 +204,7 @@ public:
   /// A stamp of the particle set: every add and removal takes a new value, never used before
   /// in the process by any store, and a copy of the store keeps it. While it stays the same,
   /// every index still names the same particle; two stores with equal stamps hold the same ids
-  /// at the same indices.
+  /// at the same indices (a moved-from store aside: it is left empty, with the stamp).
   [[nodiscard]] std::uint64_t changes() const noexcept { return changes_; }
 
   void clear_forces() noexcept {
