@@ -928,12 +928,6 @@ private:
     }
   }
 
-  /// Steps after this one for which shot i, flying straight on at its velocity, stays
-  /// inside the domain and far from the wall by list_near_wall's test: its distance to the
-  /// wall beyond that test's reach, or to the nearest domain bound if less, over the most its
-  /// step can cover along a path (dt (|vx| + |vy| + |vz|)). Relative slacks of 1e-9 cover the
-  /// test's margin and roundings, and the roundings of the drifts it predicts (under 2^20 of
-  /// them); a NaN gives 0.
   /// list_near_wall's description of an analytic wall: a Box's corners; a Plane's or a
   /// Rectangle's point (its centre) and normal.
   template <class Wall>
@@ -943,6 +937,12 @@ private:
     else return {wall.centre(), wall.normal()};
   }
 
+  /// Steps after this one for which shot i, flying straight on at its velocity, stays
+  /// inside the domain and far from the wall by list_near_wall's test: its distance to the
+  /// wall beyond that test's reach, or to the nearest domain bound if less, over the most its
+  /// step can cover along a path (dt (|vx| + |vy| + |vz|)). Relative slacks of 1e-9 cover the
+  /// test's margin and roundings, and the roundings of the drifts it predicts (under 2^20 of
+  /// them); a NaN gives 0.
   template <class Wall>
   double quiet_steps(const Wall& wall, std::size_t i) const {
     using std::abs;
