@@ -260,6 +260,13 @@ public:
     settings.multi_rate.validate();
     if constexpr (counts_spots) spots_ = SpotCounter<T>(settings.influence_radius);
     has_gravity_ = settings.gravity.squaredNorm() > T(0);
+    if constexpr (pairs_take_travel) {
+      T scale = T(0);
+      for (int a = 0; a < 3; ++a)
+        scale = std::max({scale, std::abs(settings.domain_lower[a]),
+                          std::abs(settings.domain_upper[a])});
+      travel_.drift_rounding = T(16) * std::numeric_limits<T>::epsilon() * scale;
+    }
   }
 
   /// Advances the scene by one step: dt, or with multi-rate stepping one macro step of
@@ -547,8 +554,7 @@ private:
       // arithmetic on the pushed shots, then the drift of all of them with their new velocity
       // (no gravity here: the free flight's x += dt v).
       for (const std::uint32_t i : forced_) kick_shot(i);
-      if (speed_bound_known())
-        for (const std::uint32_t i : forced_) note_speed(i);
+      for (const std::uint32_t i : forced_) note_speed(i);
       if constexpr (and_drift) fly_ballistically(store_, dt);
       return;
     }
@@ -579,15 +585,10 @@ private:
       if (!has_gravity_ && !settings_.multi_rate.enabled()) {
         bool changed;
         if (travel_.speed_known) {
-          const DomainBounds domain = domain_bounds();
-          T scale = T(0);
-          for (int a = 0; a < 3; ++a)
-            scale = std::max({scale, std::abs(domain.lo[a]), std::abs(domain.hi[a])});
-          const T eps = std::numeric_limits<T>::epsilon();
-          const T slack = std::max(T(1e-9), T(64) * eps);  // (1e-9 is below a float's eps)
+          const T slack = std::max(T(1e-9), T(64) * std::numeric_limits<T>::epsilon());
           const T travel =
               (settings_.time_step * travel_.speed_bound + travel_.jump) * (T(1) + slack) +
-              T(16) * eps * scale;
+              travel_.drift_rounding;
           changed = pairs_.update(store_, travel);
         } else {
           changed = pairs_.update(store_);
@@ -599,17 +600,18 @@ private:
     }
     pairs_.update(store_);
   }
-  /// Shot i's velocity changed: the bound takes its |vx| + |vy| + |vz| (a NaN poisons it).
+  /// Shot i's velocity changed: a kept bound takes its path speed (a NaN poisons it).
   void note_speed(std::size_t i) noexcept {
     if constexpr (pairs_take_travel) {
-      const T path = std::abs(store_.velocity.x()[i]) + std::abs(store_.velocity.y()[i]) +
-                     std::abs(store_.velocity.z()[i]);
+      if (!travel_.speed_known) return;
+      const T path = path_speed(store_, i);
       if (!(path <= travel_.speed_bound)) travel_.speed_bound = path;
     }
   }
-  /// A shot was moved by d other than by its drift.
+  /// A shot was moved by d other than by its drift (kept while the bound is).
   void note_jump(const Vector3& d) noexcept {
     if constexpr (pairs_take_travel) {
+      if (!travel_.speed_known) return;
       const T length = d.cwiseAbs().sum();
       if (!(length <= travel_.jump)) travel_.jump = length;
     }
@@ -617,26 +619,26 @@ private:
   void forget_speed_bound() noexcept {
     if constexpr (pairs_take_travel) travel_.speed_known = false;
   }
-  /// Whether the bound is kept (never with gravity or multi-rate stepping): note_speed and
-  /// note_jump are called only then.
-  [[nodiscard]] bool speed_bound_known() const noexcept {
-    if constexpr (pairs_take_travel) return travel_.speed_known;
-    else return false;
-  }
   /// The bound from all shots' velocities now (NaN if one is NaN).
   void measure_speed_bound() noexcept {
     if constexpr (pairs_take_travel) {
-      const T *vx = store_.velocity.x(), *vy = store_.velocity.y(), *vz = store_.velocity.z();
       T bound = T(0);
       std::uint32_t not_numbers = 0;
       for (std::size_t i = 0; i < store_.size(); ++i) {
-        const T path = std::abs(vx[i]) + std::abs(vy[i]) + std::abs(vz[i]);
+        const T path = path_speed(store_, i);
         bound = std::max(bound, path);
         not_numbers += path != path;
       }
       travel_.speed_bound = not_numbers ? std::numeric_limits<T>::quiet_NaN() : bound;
       travel_.speed_known = true;
     }
+  }
+
+  /// |vx| + |vy| + |vz| of shot i of s: at least its speed, and what its drift by dt covers
+  /// along a path, over dt.
+  static T path_speed(const ParticleStore<T>& s, std::size_t i) noexcept {
+    return std::abs(s.velocity.x()[i]) + std::abs(s.velocity.y()[i]) +
+           std::abs(s.velocity.z()[i]);
   }
 
   /// The drift of shot i of the arrays by h: x += h v.
@@ -682,7 +684,7 @@ private:
   void add_to_store(const ParticleInit<T>& p, id_type id) {
     const bool quiet = quiet_stamp_ == store_.changes();
     store_.add(p, id);
-    if (speed_bound_known()) note_speed(store_.size() - 1);
+    note_speed(store_.size() - 1);
     if (!quiet) return;
     wake_.push_back(0);
     quiet_stamp_ = store_.changes();
@@ -948,8 +950,7 @@ private:
     using std::abs;
     const T dt = settings_.time_step;
     const T x = store_.position.x()[i], y = store_.position.y()[i], z = store_.position.z()[i];
-    const T path = abs(store_.velocity.x()[i]) + abs(store_.velocity.y()[i]) +
-                   abs(store_.velocity.z()[i]);
+    const T path = path_speed(store_, i);
     const T reach = store_.radius(i) + T(2) * dt * path;
     T distance, scale = abs(x) + abs(y) + abs(z) + reach;
     if constexpr (std::is_same_v<Wall, Box<T>>) {
@@ -1655,11 +1656,11 @@ private:
       }
       if (quiet_stamp_ == store_.changes()) wake_[i] = 0;  // moved by its trajectory
       const T before = kinetic_energy_of(i);
-      if (speed_bound_known()) note_jump(Vector3(b.position - store_.position[i]));
+      note_jump(Vector3(b.position - store_.position[i]));
       store_.position.set(i, b.position);
       store_.velocity.set(i, b.velocity);
       store_.angular_velocity.set(i, b.angular_velocity);
-      if (speed_bound_known()) note_speed(i);
+      note_speed(i);
       const T w = kinetic_energy_of(i) - before;
       c.work += w;
       energy_.shot_target_work += w;
@@ -1892,11 +1893,13 @@ private:
   std::uint64_t quiet_stamp_ = no_forced_list;
   std::uint64_t due_step_ = no_forced_list, checked_step_ = no_forced_list;
   // update_pairs' travel bound: while speed_known, speed_bound bounds every shot's
-  // |vx| + |vy| + |vz| in the particle store; jump is this step's largest non-drift move.
+  // path_speed in the particle store; jump is this step's largest non-drift move;
+  // drift_rounding is 16 eps of the domain's largest coordinate (set at construction).
   struct TravelBound {
     bool speed_known = false;
     T speed_bound = T(0);
     T jump = T(0);
+    T drift_rounding = T(0);
   };
   [[no_unique_address]] std::conditional_t<pairs_take_travel, TravelBound, detail::Empty<5>>
       travel_{};

@@ -255,19 +255,9 @@ public:
     detail::radix_sort(keys_, spare_keys_, &order_, &spare_order_, n, key_bits, histogram_);
 
     // Gather in cell order; count the cells (runs of equal keys).
-    sorted_x_.resize(n);
-    sorted_y_.resize(n);
-    sorted_z_.resize(n);
-    sorted_radius_.resize(n);
+    gather_sorted(store);
     std::size_t cell_count = 0;
-    for (std::size_t p = 0; p < n; ++p) {
-      const std::uint32_t i = order_[p];
-      sorted_x_[p] = position[0][i];
-      sorted_y_[p] = position[1][i];
-      sorted_z_[p] = position[2][i];
-      sorted_radius_[p] = radius[i];
-      cell_count += p == 0 || keys_[p] != keys_[p - 1];
-    }
+    for (std::size_t p = 0; p < n; ++p) cell_count += p == 0 || keys_[p] != keys_[p - 1];
 
     // Search each particle against the later ones in its cell and those in its 13 forward
     // neighbour cells: the next cell along x, and x-1..x+1 in the rows (y+1, z), (y-1, z+1),
@@ -292,10 +282,8 @@ public:
       const std::uint64_t ip = index[p];
       for (int r = 0; r < 5; ++r)
         for (std::size_t q = begin[r]; q < end[r]; ++q) {
-          const T dx = xp - sx[q], dy = yp - sy[q], dz = zp - sz[q], cutoff = rp + sr[q];
-          const std::uint64_t iq = index[q];
-          out[count] = ip < iq ? ip << index_bits | iq : iq << index_bits | ip;
-          count += (dx * dx + dy * dy + dz * dz < cutoff * cutoff);
+          out[count] = pack_pair(ip, index[q], index_bits);
+          count += within_cutoff<T>(xp, yp, zp, rp, sx, sy, sz, sr, q);
         }
       pair_count = count;
     };
@@ -356,17 +344,9 @@ public:
     }
 
     take_found_pairs(pair_count, index_bits, n);
-    built_ = true;
-    invalidated_ = false;
-    ++rebuild_count_;
-    stats_ = {n,
-              pair_count,
-              cell_count,
-              std::size_t(compressed[0] + compressed[1] + compressed[2]),
-              shift[0] + shift[1] + shift[2],
-              key_bits,
-              dense,
-              h};
+    finish_build({n, pair_count, cell_count,
+                  std::size_t(compressed[0] + compressed[1] + compressed[2]),
+                  shift[0] + shift[1] + shift[2], key_bits, dense, h});
   }
 
   /// The candidate pairs of the last build: valid until the next rebuild.
@@ -519,6 +499,49 @@ private:
     std::partial_sum(row_start_.begin(), row_start_.end(), row_start_.begin());
   }
 
+  /// The pair test of every search: the particle at (xp, yp, zp), its radius plus the skin
+  /// rp_skin, against particles q .. q + lanes of S (xsimd::batch<T>, or T for one) of the
+  /// arrays: centres closer than rp_skin plus their radius.
+  template <class S>
+  static auto within_cutoff(T xp, T yp, T zp, T rp_skin, const T* x, const T* y, const T* z,
+                            const T* radius, std::size_t q) noexcept {
+    const auto load = [q](const T* a) {
+      if constexpr (std::is_same_v<S, T>) return a[q];
+      else return S::load_unaligned(a + q);
+    };
+    const S dx = S(xp) - load(x), dy = S(yp) - load(y), dz = S(zp) - load(z);
+    const S cutoff = S(rp_skin) + load(radius);
+    return dx * dx + dy * dy + dz * dz < cutoff * cutoff;
+  }
+  /// A pair of particle indices as found_ holds it: (smaller) << index_bits | (larger).
+  static std::uint64_t pack_pair(std::uint64_t a, std::uint64_t b, int index_bits) noexcept {
+    return a < b ? a << index_bits | b : b << index_bits | a;
+  }
+  /// The particles' positions and radii in order_, into sorted_*.
+  void gather_sorted(const ParticleStore<T>& store) {
+    const std::size_t n = store.size();
+    sorted_x_.resize(n);
+    sorted_y_.resize(n);
+    sorted_z_.resize(n);
+    sorted_radius_.resize(n);
+    const T *x = store.position.x(), *y = store.position.y(), *z = store.position.z();
+    const T* radius = store.radius();
+    for (std::size_t p = 0; p < n; ++p) {
+      const std::uint32_t i = order_[p];
+      sorted_x_[p] = x[i];
+      sorted_y_[p] = y[i];
+      sorted_z_[p] = z[i];
+      sorted_radius_[p] = radius[i];
+    }
+  }
+  /// What every build ends with: the list is current, and its figures.
+  void finish_build(const BuildStats& stats) noexcept {
+    built_ = true;
+    invalidated_ = false;
+    ++rebuild_count_;
+    stats_ = stats;
+  }
+
   /// The repair of the header: false (nothing changed) when the list must be rebuilt instead.
   bool repair(const ParticleStore<T>& store) {
     const std::size_t n = store.size(), m = ids_.size();
@@ -574,7 +597,7 @@ private:
     std::size_t count = 0;
     for (std::size_t k = 0; k < kept_most; ++k) {
       const std::uint64_t a = new_index_[first_[k]], b = new_index_[second_[k]];
-      out[count] = a < b ? a << index_bits | b : b << index_bits | a;
+      out[count] = pack_pair(a, b, index_bits);
       count += (a != none) & (b != none);
     }
     const T *rx = spare_ref_x_.data(), *ry = spare_ref_y_.data(), *rz = spare_ref_z_.data();
@@ -582,12 +605,11 @@ private:
     for (const std::uint32_t a : added_) {
       const T xa = rx[a], ya = ry[a], za = rz[a], ra = radius[a] + skin_;
       for (std::size_t q = 0; q < n; ++q) {
-        const T dx = xa - rx[q], dy = ya - ry[q], dz = za - rz[q], cutoff = ra + radius[q];
-        const std::uint64_t b = q;
-        out[count] = a < b ? std::uint64_t(a) << index_bits | b : b << index_bits | a;
+        out[count] = pack_pair(a, q, index_bits);
         // Every other particle, except a new one that comes earlier in added_ (met already).
         const bool first_meeting = old_index_[q] != none || q > a;
-        count += first_meeting & (q != a) & (dx * dx + dy * dy + dz * dz < cutoff * cutoff);
+        count += first_meeting & (q != a) &
+                 within_cutoff<T>(xa, ya, za, ra, rx, ry, rz, radius, q);
       }
     }
 
@@ -650,19 +672,7 @@ private:
     }
     if (window_sum > sweep_window_limit * n) return false;
 
-    sorted_x_.resize(n);
-    sorted_y_.resize(n);
-    sorted_z_.resize(n);
-    sorted_radius_.resize(n);
-    const T *x = store.position.x(), *y = store.position.y(), *z = store.position.z();
-    const T* radius = store.radius();
-    for (std::size_t p = 0; p < n; ++p) {
-      const std::uint32_t i = order_[p];
-      sorted_x_[p] = x[i];
-      sorted_y_[p] = y[i];
-      sorted_z_[p] = z[i];
-      sorted_radius_[p] = radius[i];
-    }
+    gather_sorted(store);
     const int index_bits = std::max(1, int(std::bit_width(n)));
     if (found_.size() < window_sum) found_.resize(std::max(2 * found_.size(), window_sum + 1024));
     std::uint64_t* out = found_.data();
@@ -676,36 +686,22 @@ private:
       while (e < n && key[e] <= key[p] + 1) ++e;
       const T xp = sx[p], yp = sy[p], zp = sz[p], rp = sr[p] + skin_;
       const std::uint64_t ip = index[p];
-      // The cell search's test of p against q .. q + lanes of S (a batch, or T).
-      const auto within = [&]<class S>(std::size_t q) {
-        const auto load = [q](const T* a) {
-          if constexpr (std::is_same_v<S, T>) return a[q];
-          else return S::load_unaligned(a + q);
-        };
-        const S dx = S(xp) - load(sx), dy = S(yp) - load(sy), dz = S(zp) - load(sz);
-        const S cutoff = S(rp) + load(sr);
-        return dx * dx + dy * dy + dz * dz < cutoff * cutoff;
-      };
       const auto keep = [&](std::size_t q, bool near) {
-        const std::uint64_t iq = index[q];
-        out[count] = ip < iq ? ip << index_bits | iq : iq << index_bits | ip;
+        out[count] = pack_pair(ip, index[q], index_bits);
         count += near;
       };
       std::size_t q = p + 1;
       for (; q + B::size <= e; q += B::size) {  // most batches hold no candidate
-        const auto near = within.template operator()<B>(q);
+        const auto near = within_cutoff<B>(xp, yp, zp, rp, sx, sy, sz, sr, q);
         if (!xsimd::any(near)) continue;
         alignas(64) T flag[B::size];
         xsimd::select(near, B(T(1)), B(T(0))).store_aligned(flag);
         for (std::size_t k = 0; k < B::size; ++k) keep(q + k, flag[k] != T(0));
       }
-      for (; q < e; ++q) keep(q, within.template operator()<T>(q));
+      for (; q < e; ++q) keep(q, within_cutoff<T>(xp, yp, zp, rp, sx, sy, sz, sr, q));
     }
     take_found_pairs(count, index_bits, n);
-    built_ = true;
-    invalidated_ = false;
-    ++rebuild_count_;
-    stats_ = {n, count, 0, 0, 0, int(std::bit_width(last_slab)), false, h, true};
+    finish_build({n, count, 0, 0, 0, int(std::bit_width(last_slab)), false, h, true});
     return true;
   }
 
@@ -718,18 +714,13 @@ private:
     row_start_.assign(n + 1, 0);
     for (std::size_t i = 0; i < n; ++i)
       for (std::size_t j = i + 1; j < n; ++j) {
-        const T dx = x[i] - x[j], dy = y[i] - y[j], dz = z[i] - z[j];
-        const T cutoff = radius[i] + skin_ + radius[j];  // as the cell search's test
-        if (!(dx * dx + dy * dy + dz * dz < cutoff * cutoff)) continue;
+        if (!within_cutoff<T>(x[i], y[i], z[i], radius[i] + skin_, x, y, z, radius, j)) continue;
         first_.push_back(std::uint32_t(i));
         second_.push_back(std::uint32_t(j));
         ++row_start_[i + 1];
       }
     std::partial_sum(row_start_.begin(), row_start_.end(), row_start_.begin());
-    built_ = true;
-    invalidated_ = false;
-    ++rebuild_count_;
-    stats_ = {n, first_.size(), 0, 0, 0, 0, false, cell_size};
+    finish_build({n, first_.size(), 0, 0, 0, 0, false, cell_size});
   }
 
   // Dense renumbering of the occupied cells along one axis: consecutive cells stay consecutive,
