@@ -1376,8 +1376,9 @@ private:
   }
 
   /// Marks both shots of every pair that could touch within the macro step, closed over
-  /// chains. Candidates: pairs within every shot's widest bound (cap_reach_), from a grid;
-  /// then the exact rule with the bound each shot has. Reads flight_ (sort_active).
+  /// chains. Candidates: pairs within every shot's widest bound (cap_reach_), from a sweep
+  /// along the axis the shots spread most; then the exact rule with the bound each shot has.
+  /// Reads flight_ (sort_active).
   void activate_close_pairs(std::size_t n, T h) {
     if (n < 2) return;
     const T* radius = flight_.radius.data();
@@ -1387,59 +1388,56 @@ private:
       sum += p;
       sum2 += p.cwiseAbs2();
     }
-    // A 2-D grid over the two axes of largest variance (the shots overlap least seen along
-    // the third), cells at least as wide as the widest reach, filled by counting sort; each
-    // cell is tested against itself and its four forward neighbours, pairs by their gap.
+    // Slabs across the axis of largest variance (a jet's own axis), twice the widest reach
+    // thick, filled by counting sort; each shot is tested against the later ones in its slab
+    // and those in the next, in xsimd batches.
     const Vector3 variance = sum2 - sum.cwiseAbs2() / T(n);
-    int axis_c = 0;
-    variance.minCoeff(&axis_c);
-    const int axis_a = (axis_c + 1) % 3, axis_b = (axis_c + 2) % 3;
-    const T *pa = flight_.x[axis_a].data(), *pb = flight_.x[axis_b].data(),
-            *pc = flight_.x[axis_c].data();
-    T width = T(0);
-    T lo_a = std::numeric_limits<T>::infinity(), hi_a = -lo_a, lo_b = lo_a, hi_b = -lo_a;
+    int axis = 0;
+    variance.maxCoeff(&axis);
+    const T* along = flight_.x[axis].data();
+    T widest = T(0);
+    T lo = std::numeric_limits<T>::infinity(), hi = -lo;
     for (std::size_t u = 0; u < n; ++u) {
-      width = std::max(width, T(2) * (radius[u] + cap_reach_[u]));
-      lo_a = std::min(lo_a, pa[u]), hi_a = std::max(hi_a, pa[u]);
-      lo_b = std::min(lo_b, pb[u]), hi_b = std::max(hi_b, pb[u]);
+      widest = std::max(widest, radius[u] + cap_reach_[u]);
+      lo = std::min(lo, along[u]), hi = std::max(hi, along[u]);
     }
-    // No more than ~8 cells per shot: wider cells only add candidates, never lose one.
-    const T max_cells = T(8 * n + 64);
-    const T area_cells = ((hi_a - lo_a) / width + T(1)) * ((hi_b - lo_b) / width + T(1));
-    if (area_cells > max_cells) width *= std::sqrt(area_cells / max_cells);
-    // Cells a hair wider than `width` (two shots within it along an axis are in the same or
-    // neighbouring cells however the product rounds), indexed by a product instead of a
-    // division per shot; fewer than 2^31 of them on an axis (max_cells).
-    const T inverse_width = T(1) / (width * (T(1) + T(1e-9)));
-    const std::uint32_t na = std::uint32_t((hi_a - lo_a) * inverse_width) + 1;
-    const std::uint32_t nb = std::uint32_t((hi_b - lo_b) * inverse_width) + 1;
+    // A pair the prefilter keeps is at most 2 * widest * 1.0001 apart along the axis; slabs
+    // 64 eps thicker than that put it in the same or neighbouring slabs however the products
+    // round. No more than ~8 slabs per shot (thicker slabs only add candidates).
+    const T eps = std::numeric_limits<T>::epsilon();
+    T width = T(2) * widest * T(1.0001) * (T(1) + T(64) * eps);
+    const T max_slabs = T(8 * n + 64);
+    if ((hi - lo) / width + T(1) > max_slabs) width = std::max(width, (hi - lo) / (max_slabs - T(1)));
+    const T inverse_width = T(1) / width;
+    const T top = (hi - lo) * inverse_width;  // (NaN if a position or a reach is not finite)
+    const std::uint32_t slabs = top < max_slabs - T(1) ? std::uint32_t(top) + 1
+                                                       : std::uint32_t(max_slabs);
     cell_of_.resize(n);
     for (std::size_t u = 0; u < n; ++u) {
-      const auto ia = std::min(na - 1, std::uint32_t(std::int32_t((pa[u] - lo_a) * inverse_width)));
-      const auto ib = std::min(nb - 1, std::uint32_t(std::int32_t((pb[u] - lo_b) * inverse_width)));
-      cell_of_[u] = ia + na * ib;
+      const T t = (along[u] - lo) * inverse_width;  // (a NaN goes to slab 0)
+      cell_of_[u] = t >= T(1) ? (t < T(slabs - 1) ? std::uint32_t(t) : slabs - 1) : 0;
     }
-    // Counting sort: counts, their running sums (the end of each cell), then the shots placed
-    // from the last one down, which leaves each cell's start and its shots in ascending order.
-    const std::size_t cells = std::size_t(na) * nb;
-    cell_start_.assign(cells + 1, 0);
+    // Counting sort: counts, their running sums (the end of each slab), then the shots placed
+    // from the last one down, which leaves each slab's start and its shots in ascending order.
+    cell_start_.assign(std::size_t(slabs) + 1, 0);
     for (std::size_t u = 0; u < n; ++u) ++cell_start_[cell_of_[u]];
-    for (std::size_t k = 1; k < cells; ++k) cell_start_[k] += cell_start_[k - 1];
-    cell_start_[cells] = std::uint32_t(n);
+    for (std::size_t k = 1; k < slabs; ++k) cell_start_[k] += cell_start_[k - 1];
+    cell_start_[slabs] = std::uint32_t(n);
     cell_members_.resize(n);
     for (std::size_t u = n; u-- > 0;) cell_members_[--cell_start_[cell_of_[u]]] = std::uint32_t(u);
-    // The shots in cell order, as plain arrays: the scan below reads them one after another.
-    sorted_.resize(n);
+    // The shots in slab order, as plain arrays: the scan below reads them in batches.
+    for (auto& c : sorted_) c.resize(n);
     for (std::size_t x = 0; x < n; ++x) {
       const std::uint32_t u = cell_members_[x];
-      sorted_[x] = {pa[u], pb[u], pc[u], radius[u] + cap_reach_[u]};
+      for (int c = 0; c < 3; ++c) sorted_[c][x] = flight_.x[c][u];
+      sorted_[3][x] = radius[u] + cap_reach_[u];
     }
     close_pairs_.clear();
     // The exact test of a pair that passed the prefilter (as rounded, with slack, so no pair
     // the exact test keeps is lost).
     const auto test = [&](std::uint32_t u, std::uint32_t w) {
       const Vector3 dx = flight_.position(u) - flight_.position(w);
-      if (std::abs(dx[axis_c]) > radius[u] + radius[w] + cap_reach_[u] + cap_reach_[w]) return;
+      if (std::abs(dx[axis]) > radius[u] + radius[w] + cap_reach_[u] + cap_reach_[w]) return;
       const T gap = dx.norm() - radius[u] - radius[w];
       if (gap > cap_reach_[u] + cap_reach_[w]) return;
       // Both free: their relative motion is exactly linear (gravity cancels), so the gap
@@ -1449,46 +1447,44 @@ private:
       close_pairs_.push_back(
           {gap, closest_approach(dx, dv, h) - radius[u] - radius[w] - margin, u, w});
     };
-    // The distance prefilter, without a branch: every pair scanned is written as
-    // x << 32 | y, and kept by advancing the count when it passes (most do not, so a branch
-    // per pair would mostly mispredict); the exact tests follow, in the order found.
+    // The distance prefilter, without a branch per pair: every pair of a batch that has one
+    // within reach is written as x << 32 | y, and kept by advancing the count when it passes
+    // (most batches have none); the exact tests follow, in the order found.
+    const T *sx = sorted_[0].data(), *sy = sorted_[1].data(), *sz = sorted_[2].data(),
+            *sr = sorted_[3].data();
+    using B = xsimd::batch<T>;
     std::size_t found = 0;
-    // The occupied cells in order, each against itself and its forward neighbours: the next
-    // cell along a (consecutive in the sorted shots, so one run with the own cell's rest), then
-    // cells a-1 .. a+1 of the next row (one run).
-    std::size_t ib = 0;  // the row of cell k, followed as k grows (no division per cell)
-    for (std::uint32_t x = 0; x < n;) {
-      const std::size_t k = cell_of_[cell_members_[x]];
-      while (k >= (ib + 1) * na) ++ib;
-      const std::size_t ia = k - ib * na;
-      const std::uint32_t own_end = cell_start_[k + 1];
-      const std::uint32_t near_end = ia + 1 < na ? cell_start_[k + 2] : own_end;
-      std::uint32_t up_begin = 0, up_end = 0;
-      if (ib + 1 < nb) {
-        up_begin = cell_start_[(ia > 0 ? ia - 1 : 0) + na * (ib + 1)];
-        up_end = cell_start_[std::min(ia + 1, std::size_t(na) - 1) + na * (ib + 1) + 1];
-      }
-      // Room for every pair this cell's shots can write.
-      const std::size_t most = std::size_t(own_end - x) * ((near_end - x) + (up_end - up_begin));
-      if (scan_found_.size() < found + most)
-        scan_found_.resize(std::max(2 * scan_found_.size(), found + most + 256));
+    for (std::uint32_t x = 0; x < n; ++x) {
+      const std::uint32_t k = cell_of_[cell_members_[x]];
+      const std::uint32_t end = cell_start_[std::min(k + 2, slabs)];
+      if (scan_found_.size() < found + (end - x))  // room for every pair x can write
+        scan_found_.resize(std::max(2 * scan_found_.size(), found + (end - x) + 256));
       std::uint64_t* out = scan_found_.data();
       std::size_t count = found;  // a local: `out` could alias a size_t in memory
-      const SortedEntry* q = sorted_.data();
-      const auto scan = [&](const SortedEntry& p, std::uint32_t x, std::uint32_t begin,
-                            std::uint32_t end) {
-        for (std::uint32_t y = begin; y < end; ++y) {
-          const T reach = (p.reach + q[y].reach) * T(1.0001);
-          const T dc = p.c - q[y].c, da = p.a - q[y].a, db = p.b - q[y].b;
-          out[count] = std::uint64_t(x) << 32 | y;
-          count += !(dc * dc + da * da + db * db > reach * reach);
-        }
+      const T xp = sx[x], yp = sy[x], zp = sz[x], rp = sr[x];
+      // x against y .. y + lanes of S (a batch, or T).
+      const auto within = [&]<class S>(std::uint32_t y) {
+        const auto load = [y](const T* a) {
+          if constexpr (std::is_same_v<S, T>) return a[y];
+          else return S::load_unaligned(a + y);
+        };
+        const S reach = (S(rp) + load(sr)) * T(1.0001);
+        const S dx = S(xp) - load(sx), dy = S(yp) - load(sy), dz = S(zp) - load(sz);
+        return !(dx * dx + dy * dy + dz * dz > reach * reach);
       };
-      for (; x < own_end; ++x) {
-        const SortedEntry p = q[x];
-        scan(p, x, x + 1, near_end);
-        scan(p, x, up_begin, up_end);
+      const auto keep = [&](std::uint32_t y, bool near) {
+        out[count] = std::uint64_t(x) << 32 | y;
+        count += near;
+      };
+      std::uint32_t y = x + 1;
+      for (; y + B::size <= end; y += B::size) {
+        const auto near = within.template operator()<B>(y);
+        if (!xsimd::any(near)) continue;
+        alignas(64) T flag[B::size];
+        xsimd::select(near, B(T(1)), B(T(0))).store_aligned(flag);
+        for (std::uint32_t j = 0; j < B::size; ++j) keep(y + j, flag[j] != T(0));
       }
+      for (; y < end; ++y) keep(y, within.template operator()<T>(y));
       found = count;
     }
     for (std::size_t k = 0; k < found; ++k)
@@ -1586,10 +1582,6 @@ private:
     }
     [[nodiscard]] Vector3 position(std::size_t u) const { return {x[0][u], x[1][u], x[2][u]}; }
     [[nodiscard]] Vector3 velocity(std::size_t u) const { return {v[0][u], v[1][u], v[2][u]}; }
-  };
-  struct SortedEntry {
-    T a, b, c;  ///< position along the grid's axes and the one it collapses
-    T reach;    ///< radius + cap reach
   };
   struct ClosePair {
     T gap;       ///< now
@@ -1903,7 +1895,7 @@ private:
   };
   [[no_unique_address]] std::conditional_t<pairs_take_travel, TravelBound, detail::Empty<5>>
       travel_{};
-  std::vector<SortedEntry> sorted_;
+  std::array<std::vector<T>, 4> sorted_;  ///< activate_close_pairs: x, y, z, reach in slab order
   std::vector<ParticleInit<T>> moving_;
   std::vector<id_type> moving_ids_;
   id_type next_shot_id_ = 0;
