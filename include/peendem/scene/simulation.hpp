@@ -1388,9 +1388,10 @@ private:
       sum += p;
       sum2 += p.cwiseAbs2();
     }
-    // Slabs across the axis of largest variance (a jet's own axis), twice the widest reach
-    // thick, filled by counting sort; each shot is tested against the later ones in its slab
-    // and those in the next, in xsimd batches.
+    // Slabs across the axis of largest variance (a jet's own axis), a quarter of twice the
+    // widest reach thick, filled by counting sort; each shot is tested against the later ones
+    // in its slab and those in the next four, in xsimd batches (thinner slabs, fewer shots
+    // tested in vain: 1.125 twice-reaches on average instead of 1.5 for one slab).
     const Vector3 variance = sum2 - sum.cwiseAbs2() / T(n);
     int axis = 0;
     variance.maxCoeff(&axis);
@@ -1402,10 +1403,11 @@ private:
       lo = std::min(lo, along[u]), hi = std::max(hi, along[u]);
     }
     // A pair the prefilter keeps is at most 2 * widest * 1.0001 apart along the axis; slabs
-    // 64 eps thicker than that put it in the same or neighbouring slabs however the products
-    // round. No more than ~8 slabs per shot (thicker slabs only add candidates).
+    // 64 eps thicker than a quarter of that put it at most four slabs apart however the
+    // products round. No more than ~8 slabs per shot (thicker slabs only add candidates).
+    constexpr std::uint32_t reach_slabs = 4;
     const T eps = std::numeric_limits<T>::epsilon();
-    T width = T(2) * widest * T(1.0001) * (T(1) + T(64) * eps);
+    T width = T(2) * widest * T(1.0001) * (T(1) + T(64) * eps) / T(reach_slabs);
     const T max_slabs = T(8 * n + 64);
     if ((hi - lo) / width + T(1) > max_slabs) width = std::max(width, (hi - lo) / (max_slabs - T(1)));
     const T inverse_width = T(1) / width;
@@ -1456,7 +1458,7 @@ private:
     std::size_t found = 0;
     for (std::uint32_t x = 0; x < n; ++x) {
       const std::uint32_t k = cell_of_[cell_members_[x]];
-      const std::uint32_t end = cell_start_[std::min(k + 2, slabs)];
+      const std::uint32_t end = cell_start_[std::min(k + 1 + reach_slabs, slabs)];
       if (scan_found_.size() < found + (end - x))  // room for every pair x can write
         scan_found_.resize(std::max(2 * scan_found_.size(), found + (end - x) + 256));
       std::uint64_t* out = scan_found_.data();
