@@ -1409,7 +1409,8 @@ private:
     const T eps = std::numeric_limits<T>::epsilon();
     T width = T(2) * widest * T(1.0001) * (T(1) + T(64) * eps) / T(reach_slabs);
     const T max_slabs = T(8 * n + 64);
-    if ((hi - lo) / width + T(1) > max_slabs) width = std::max(width, (hi - lo) / (max_slabs - T(1)));
+    if ((hi - lo) / width + T(1) > max_slabs)
+      width = std::max(width, (hi - lo) / (max_slabs - T(1)));
     const T inverse_width = T(1) / width;
     const T top = (hi - lo) * inverse_width;  // (NaN if a position or a reach is not finite)
     const std::uint32_t slabs = top < max_slabs - T(1) ? std::uint32_t(top) + 1
