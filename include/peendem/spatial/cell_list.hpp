@@ -116,7 +116,7 @@ public:
   /// previous update (see the header). A NaN or infinite bound measures, as update(store).
   bool update(const ParticleStore<T>& store, T travel) {
     travel_ += travel;
-    if (built_ && !invalidated_ && travel_ <= trusted_travel() && same_particles(store))
+    if (built_ && !invalidated_ && travel_ <= trusted_travel() && same_particles_noted(store))
       return false;
     return update_measuring(store);
   }
@@ -431,11 +431,15 @@ private:
   }
 
   /// The particles at the indices are the ones of the last build or repair: the store's stamp
-  /// as then, or else the same ids (then the stamp is remembered).
+  /// as then, or else the same ids. Only reads, so concurrent const queries do not race.
   [[nodiscard]] bool same_particles(const ParticleStore<T>& store) const noexcept {
     if (store.size() != ids_.size()) return false;
-    if (store.changes() == ids_stamp_) return true;
-    if (!std::equal(ids_.begin(), ids_.end(), store.id())) return false;
+    return store.changes() == ids_stamp_ || std::equal(ids_.begin(), ids_.end(), store.id());
+  }
+  /// same_particles for the update paths, which remember the stamp of a store found the same
+  /// (the next call then skips the id comparison).
+  [[nodiscard]] bool same_particles_noted(const ParticleStore<T>& store) noexcept {
+    if (!same_particles(store)) return false;
     ids_stamp_ = store.changes();
     return true;
   }
@@ -470,7 +474,7 @@ private:
   /// update(store) once the travel bound has not settled it: measures the displacements and
   /// keeps the list, repairs or rebuilds it.
   bool update_measuring(const ParticleStore<T>& store) {
-    if (built_ && !invalidated_ && same_particles(store)) {
+    if (built_ && !invalidated_ && same_particles_noted(store)) {
       ++measurement_count_;
       const T largest = largest_move_squared(store);
       if (largest <= half_skin_squared()) {
@@ -547,7 +551,7 @@ private:
     const std::size_t n = store.size(), m = ids_.size();
     if (!built_ || invalidated_ || !allow_repair_) return false;
     if (allow_all_pairs_ && n <= brute_force_limit) return false;  // a build is as cheap
-    if (same_particles(store)) return false;  // the same particles, moved: rebuild
+    if (same_particles_noted(store)) return false;  // the same particles, moved: rebuild
     constexpr std::uint32_t none = std::numeric_limits<std::uint32_t>::max();
     // Old index -> current index (none: removed) and back (none: new), by id; a removal moves
     // one particle, so most particles keep their index and need no look-up.
@@ -757,7 +761,7 @@ private:
   // State at the last build: reference positions and ids (for needs_rebuild) and the list.
   std::vector<T> ref_x_, ref_y_, ref_z_;
   std::vector<id_type> ids_, previous_ids_;
-  mutable std::uint64_t ids_stamp_ = std::numeric_limits<std::uint64_t>::max();  // of ids_
+  std::uint64_t ids_stamp_ = std::numeric_limits<std::uint64_t>::max();  // of ids_
   T travel_ = std::numeric_limits<T>::infinity();  // bound on the largest move (update)
   std::vector<std::uint32_t> first_, second_, previous_first_, previous_second_;
   std::vector<std::size_t> row_start_;
