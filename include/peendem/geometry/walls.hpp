@@ -183,8 +183,10 @@ public:
 
   /// Minus contact(centre, radius).overlap for a centre outside the box, without the contact's
   /// other parts (the cheap test the scene's loops run first); for a centre inside, -radius,
-  /// above the true gap but below every threshold >= 0 such a test uses.
-  [[nodiscard]] T gap(const Vector3& centre, T radius) const {
+  /// above the true gap but below every threshold >= 0 such a test uses. Flattened: GCC 12
+  /// otherwise calls Eigen's norm out of line in some of the scene's loops (~20 instructions a
+  /// call, the same arithmetic).
+  [[nodiscard, gnu::flatten]] T gap(const Vector3& centre, T radius) const {
     return (centre - centre.cwiseMax(min_).cwiseMin(max_)).norm() - radius;
   }
 

@@ -984,8 +984,9 @@ private:
 
   /// Lists in due(), ascending, the shots whose quiet steps are over, when the wakes are valid
   /// (the particle set unchanged since they were set); groups of shots none of which is due
-  /// are skipped at once.
-  void find_due() {
+  /// are skipped at once. Always inlined: called out of line (as GCC 12 decides in some builds
+  /// of the scene) it took ~60 % more instructions (callgrind, 182e6 against ~114e6).
+  [[gnu::always_inline]] void find_due() {
     if (quiet_stamp_ != store_.changes()) return;
     const std::size_t n = store_.size();
     const double now = double(steps_);
@@ -1153,13 +1154,16 @@ private:
       return 0;
     const T dt = settings_.time_step;
     T horizon = std::numeric_limits<T>::infinity();  // s from now
+    // Whether the horizon found so far rules a jump out, by the test at the end: it only
+    // shrinks, so the shots and pairs not yet looked at cannot change the answer (0).
+    const auto ruled_out = [&] { return !(std::floor(horizon / dt) - T(2) >= T(2)); };
     for (const PendingShot& p : pending_) horizon = std::min(horizon, p.emission_time - time_);
     const T g = settings_.gravity.norm();
     const T margin_fraction = settings_.multi_rate.gap_margin_fraction_of_radius;
     std::visit(
         [&](const auto& wall) {
           using Wall = std::decay_t<decltype(wall)>;
-          for (std::size_t i = 0; i < n; ++i) {
+          for (std::size_t i = 0; i < n && !ruled_out(); ++i) {
             const Vector3 x = store_.position[i], v = store_.velocity[i];
             const T margin = margin_fraction * store_.radius(i);
             if constexpr (std::is_same_v<Wall, Plane<T>> || std::is_same_v<Wall, Box<T>>) {
@@ -1175,15 +1179,15 @@ private:
         },
         settings_.target);
     if constexpr (has_shot_shot)
-      for (std::size_t i = 0; i < n && horizon > T(0); ++i)
+      for (std::size_t i = 0; i < n && !ruled_out(); ++i)
         for (std::size_t j = i + 1; j < n; ++j) {
           const T reach = store_.radius(i) + store_.radius(j);
           horizon = std::min(horizon, touch_time(Vector3(store_.position[i] - store_.position[j]),
                                                  Vector3(store_.velocity[i] - store_.velocity[j]),
                                                  reach, margin_fraction * reach));
         }
+    if (ruled_out()) return 0;
     const T steps = std::floor(horizon / dt) - T(2);
-    if (!(steps >= T(2))) return 0;
     return steps < T(most) ? std::uint64_t(steps) : most;
   }
 
