@@ -1,7 +1,8 @@
 // Multi-rate stepping (integrate/multi_rate.hpp, SceneSettings::multi_rate): free shots fly
 // macro steps ballistically, the rest take the fine step. Checked against fixed stepping of the
 // same scene: impacts of a free stream at the same times and velocities, a collision across
-// many macro steps with the same outcome, determinism, shots that must wait at the nozzle, the
+// many macro steps with the same outcome, pairs closing along the close-pair search's sweep
+// axis from every phase, determinism, shots that must wait at the nozzle, the
 // speed cap's diagnostic, the settings' ranges, and ballistic jumps within a macro step against
 // taking every fine step (the kinetic-energy ledger under multi-rate stepping:
 // tests/scene/test_simulation.cpp).
@@ -12,6 +13,7 @@
 #include <sstream>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include "peendem/emit/circular_nozzle.hpp"
 #include "peendem/emit/shot_list.hpp"
@@ -163,6 +165,39 @@ TEST_CASE("a collision many macro steps ahead has the outcome of fixed stepping"
   REQUIRE(multi.size() == 2);
   CHECK(fixed.at(1).x() > 10);  // the resting shot was struck
   for (std::uint64_t id : {0, 1}) CHECK((multi.at(id) - fixed.at(id)).norm() <= 1e-9 * 100);
+}
+
+TEST_CASE("pairs closing along the axis the shots spread most collide as with fixed stepping") {
+  // Ten pairs on one line along x, 5 mm apart (x is then the close-pair search's sweep axis),
+  // each closing head-on at 200 m/s from its own distance, 1.2 to 1.57 mm: the macro steps
+  // start at every phase of their approach, some with the pair nearly a whole search reach
+  // apart along the axis, where a search window a slab short loses it.
+  const auto run = [](int substeps) {
+    std::vector<ScheduledShot<double>> shots;
+    for (int k = 0; k < 10; ++k) {
+      const double centre = -22.5e-3 + 5e-3 * k, half = 0.5 * (1.2e-3 + 0.041e-3 * k);
+      shots.push_back(shot_at(V3(centre - half, 0, 5e-3), V3(100, 0, 0)));
+      shots.push_back(shot_at(V3(centre + half, 1e-5 * k, 5e-3), V3(-100, 0, 0)));
+    }
+    auto s = nozzle_settings(shots.size(), substeps);
+    Simulation sim(s, HertzMindlinExact{}, FixedRestitution<double>(0.4), AllPairs{},
+                   ShotList<double>(std::move(shots)), CollisionCounter{});
+    sim.run({.simulated_time = 20e-6});
+    REQUIRE(sim.observer<CollisionCounter>().shot_shot == 10);
+    return velocities_by_id(sim);
+  };
+  const auto fixed = run(0);
+  REQUIRE(fixed.size() == 20);
+  for (std::uint64_t id = 0; id < 20; id += 2) CHECK(fixed.at(id).x() < -10);  // rebounded
+  for (const int substeps : {16, 32, 64}) {
+    CAPTURE(substeps);
+    const auto multi = run(substeps);
+    REQUIRE(multi.size() == 20);
+    for (std::uint64_t id = 0; id < 20; ++id) {
+      CAPTURE(id);
+      CHECK((multi.at(id) - fixed.at(id)).norm() <= 1e-9 * 100);
+    }
+  }
 }
 
 // The energy ledger under multi-rate stepping: tests/scene/test_simulation.cpp, with fixed
