@@ -706,6 +706,26 @@ private:
     return {overlap, {n.x(), n.y(), n.z()}, {v.x(), v.y(), v.z()}};
   }
 
+  /// Shot i's centre less shot j's, as the contact tests compute it.
+  Vector3 touching_offset(std::uint32_t i, std::uint32_t j) const noexcept {
+    const T *x = store_.position.x(), *y = store_.position.y(), *z = store_.position.z();
+    return {x[i] - x[j], y[i] - y[j], z[i] - z[j]};
+  }
+  /// touching_: the candidate pairs (their index in the pair view, ascending) whose spheres
+  /// overlap now (a NaN distance does not), for the force pass and the check of the resolved
+  /// contacts before it. Most candidates are apart: the test reads the coordinate arrays
+  /// directly (the strided Map of position[i] cost ~25 instructions a candidate more).
+  void list_touching_pairs() {
+    const auto view = pairs_.pairs();
+    const T* radius = store_.radius();
+    touching_.clear();
+    for (std::size_t k = 0; k < view.size(); ++k) {
+      const std::uint32_t i = view.first(k), j = view.second(k);
+      const T reach = radius[i] + radius[j];
+      if (touching_offset(i, j).squaredNorm() < reach * reach) touching_.push_back(std::uint32_t(k));
+    }
+  }
+
   void evaluate_forces() {
     // Only the shots a contact pushed last time have a force to clear, as long as every index
     // still names the same shot; else (and with gravity, which pushes every shot) all of them.
@@ -726,8 +746,10 @@ private:
     if (has_gravity_)
       for (std::size_t i = 0; i < n; ++i) store_.force.set(i, store_.mass(i) * settings_.gravity);
 
-    if constexpr (has_shot_shot)
+    if constexpr (has_shot_shot) {
+      list_touching_pairs();
       if (!resolved_.empty()) abort_crowded_resolved_contacts();
+    }
     std::visit([&](const auto& wall) { target_contacts(wall); }, settings_.target);
 
     if constexpr (has_shot_shot) {
@@ -737,13 +759,11 @@ private:
       // after another: a dense bed's 1e5 shots hold ~1.5e5 episodes, far beyond the caches.
       std::size_t hint = 0, misses = 0;
       pair_order_.clear();
-      for (std::size_t k = 0; k < view.size(); ++k) {
+      for (const std::uint32_t k : touching_) {
         const std::uint32_t i = view.first(k), j = view.second(k);
-        const Vector3 d = store_.position[i] - store_.position[j];
+        const Vector3 d = touching_offset(i, j);
         const T reach = store_.radius(i) + store_.radius(j);
-        const T dist2 = d.squaredNorm();
-        if (!(dist2 < reach * reach)) continue;
-        const T dist = std::sqrt(dist2);
+        const T dist = std::sqrt(d.squaredNorm());
         const Vector3 nij = dist > T(0) ? Vector3(d / dist) : Vector3(Vector3::UnitZ());
         const T overlap = reach - dist;
         note_overlap(overlap / std::min(store_.radius(i), store_.radius(j)), store_.id(i));
@@ -1774,11 +1794,8 @@ private:
   void abort_crowded_resolved_contacts() {
     const auto view = pairs_.pairs();
     aborted_.clear();
-    for (std::size_t k = 0; k < view.size(); ++k) {
+    for (const std::uint32_t k : touching_) {
       const std::uint32_t i = view.first(k), j = view.second(k);
-      const T reach = store_.radius(i) + store_.radius(j);
-      if ((Vector3(store_.position[i]) - Vector3(store_.position[j])).squaredNorm() >= reach * reach)
-        continue;
       for (const std::uint32_t m : {i, j})
         if (resolved_.count(store_.id(m))) aborted_.push_back(store_.id(m));
     }
@@ -1924,6 +1941,9 @@ private:
   /// The force pass's order of the shot-shot episodes (evaluate_forces); absent without pairs.
   [[no_unique_address]] std::conditional_t<has_shot_shot, std::vector<std::uint32_t>,
                                            detail::Empty<3>> pair_order_{};
+  /// This evaluation's pairs in contact (list_touching_pairs); absent without pairs.
+  [[no_unique_address]] std::conditional_t<has_shot_shot, std::vector<std::uint32_t>,
+                                           detail::Empty<6>> touching_{};
   [[no_unique_address]] std::conditional_t<has_shot_shot, std::vector<detail::PairIdKey>,
                                            detail::Empty<2>> ended_pairs_{};
   EnergyLedger<T> energy_;
