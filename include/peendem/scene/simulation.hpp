@@ -820,7 +820,7 @@ private:
   void target_contacts(const Wall& wall) {
     const T dt = settings_.time_step;
     const bool keep = settings_.resolved_steps_per_contact > 0;
-    if (keep) wall_contacts_.resize(store_.size());
+    if (keep && wall_contacts_.size() < store_.size()) wall_contacts_.resize(store_.size());
     const std::size_t listed = list_near_wall(wall);
     std::size_t kept = 0;
     for (std::size_t k = 0; k < listed; ++k) {
@@ -840,7 +840,7 @@ private:
       if (!resolved_.empty() && resolved_.count(store_.id(i))) continue;  // on its trajectory
       apply_target_contact(i, contact, 0);
     }
-    near_wall_.resize(kept);
+    near_count_ = kept;
   }
 
   /// Fills near_wall_ with, in ascending order, every shot whose true gap to the wall could be
@@ -865,14 +865,15 @@ private:
     constexpr bool prefiltered = std::is_same_v<Wall, Box<T>> || std::is_same_v<Wall, Plane<T>> ||
                                  std::is_same_v<Wall, Rectangle<T>>;
     if constexpr (!prefiltered) {
-      near_wall_.resize(n);
+      if (near_wall_.size() < n) near_wall_.resize(n);
       for (std::size_t i = 0; i < n; ++i) near_wall_[i] = std::uint32_t(i);
       return n;
     } else {
       const std::size_t words = (n + 7) / 8;
-      // Room for the collection's branch-free writes, up to the last group of eight's end.
-      near_wall_.resize(8 * words);
-      near_flag_.resize(8 * words);
+      // Room for the collection's branch-free writes, up to the last group of eight's end
+      // (grown only: shrunk, each step's regrowth cleared the room again).
+      if (near_wall_.size() < 8 * words) near_wall_.resize(8 * words);
+      if (near_flag_.size() < 8 * words) near_flag_.resize(8 * words);
       T* flag = near_flag_.data();
       const T two_dt = T(2) * settings_.time_step;
       const T margin = T(1024) * std::numeric_limits<T>::epsilon();
@@ -993,6 +994,10 @@ private:
     return per_step > room / most ? std::floor(room / per_step) : most;
   }
 
+  /// This step's shots near an analytic wall, ascending (target_contacts).
+  [[nodiscard]] std::span<const std::uint32_t> near_wall() const noexcept {
+    return {near_wall_.data(), near_count_};
+  }
   /// This step's due shots (find_due).
   [[nodiscard]] std::span<const std::uint32_t> due() const noexcept {
     return {due_.data(), due_count_};
@@ -1705,7 +1710,7 @@ private:
   void resolve_new_target_contacts(const Wall& wall) {
     const T dt = settings_.time_step;
     candidates_.clear();
-    for (const std::uint32_t i : near_wall_) {  // the others are far (target_contacts)
+    for (const std::uint32_t i : near_wall()) {  // the others are far (target_contacts)
       const Vector3 v = store_.velocity[i];
       const WallContact<T>& c = wall_contacts_[i];  // from this step's force evaluation
       const T gap = -c.overlap, approach = -v.dot(c.normal);
@@ -1932,7 +1937,8 @@ private:
   std::vector<std::uint32_t> candidates_;
   std::vector<unsigned char> crowded_;
   std::vector<WallContact<T>> wall_contacts_;  ///< of the shots in near_wall_ only
-  std::vector<std::uint32_t> near_wall_;       ///< shots near an analytic wall, this step
+  std::vector<std::uint32_t> near_wall_;       ///< shots near an analytic wall (near_wall())
+  std::size_t near_count_ = 0;                 ///< how many of near_wall_ are this step's
   std::vector<T> near_flag_;                   ///< list_near_wall's flags (1 or 0)
   std::size_t resolved_impacts_ = 0, aborted_resolved_ = 0;
   [[no_unique_address]] pair_contact_storage shot_{};
