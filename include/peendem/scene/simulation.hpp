@@ -60,6 +60,7 @@
 #include <xsimd/xsimd.hpp>
 
 #include "peendem/contact/contact_law.hpp"
+#include "peendem/core/detail/batch_scan.hpp"
 #include "peendem/core/detail/flat_map.hpp"
 #include "peendem/core/effective.hpp"
 #include "peendem/core/error.hpp"
@@ -637,8 +638,13 @@ private:
   /// |vx| + |vy| + |vz| of shot i of s: at least its speed, and what its drift by dt covers
   /// along a path, over dt.
   static T path_speed(const ParticleStore<T>& s, std::size_t i) noexcept {
-    return std::abs(s.velocity.x()[i]) + std::abs(s.velocity.y()[i]) +
-           std::abs(s.velocity.z()[i]);
+    return path_speed_of(s.velocity.x()[i], s.velocity.y()[i], s.velocity.z()[i]);
+  }
+  /// |vx| + |vy| + |vz| of T or of an xsimd batch of shots.
+  template <class S>
+  static S path_speed_of(const S& vx, const S& vy, const S& vz) noexcept {
+    using std::abs;
+    return abs(vx) + abs(vy) + abs(vz);
   }
 
   /// The drift of shot i of the arrays by h: x += h v.
@@ -890,7 +896,7 @@ private:
           else return S::load_unaligned(p + i);
         };
         const S xi = load(x), yi = load(y), zi = load(z);
-        const S reach = load(r) + two_dt * (abs(load(vx)) + abs(load(vy)) + abs(load(vz)));
+        const S reach = load(r) + two_dt * path_speed_of(load(vx), load(vy), load(vz));
         S near;
         if constexpr (std::is_same_v<Wall, Box<T>>) {
           // Distance beyond the box along one axis, 0 within (select order: NaN stays NaN).
@@ -1181,7 +1187,8 @@ private:
     T horizon = std::numeric_limits<T>::infinity();  // s from now
     // Whether the horizon found so far rules a jump out, by the test at the end: it only
     // shrinks, so the shots and pairs not yet looked at cannot change the answer (0).
-    const auto ruled_out = [&] { return !(std::floor(horizon / dt) - T(2) >= T(2)); };
+    const auto whole_steps = [&] { return std::floor(horizon / dt) - T(2); };  // (or fewer)
+    const auto ruled_out = [&] { return !(whole_steps() >= T(2)); };
     for (const PendingShot& p : pending_) horizon = std::min(horizon, p.emission_time - time_);
     const T g = settings_.gravity.norm();
     const T margin_fraction = settings_.multi_rate.gap_margin_fraction_of_radius;
@@ -1212,7 +1219,7 @@ private:
                                                  reach, margin_fraction * reach));
         }
     if (ruled_out()) return 0;
-    const T steps = std::floor(horizon / dt) - T(2);
+    const T steps = whole_steps();
     return steps < T(most) ? std::uint64_t(steps) : most;
   }
 
@@ -1431,12 +1438,13 @@ private:
       widest = std::max(widest, radius[u] + cap_reach_[u]);
       lo = std::min(lo, along[u]), hi = std::max(hi, along[u]);
     }
-    // A pair the prefilter keeps is at most 2 * widest * 1.0001 apart along the axis; slabs
-    // 64 eps thicker than a quarter of that put it at most four slabs apart however the
+    // A pair the prefilter keeps is at most 2 * widest * prefilter_slack apart along the axis;
+    // slabs 64 eps thicker than a quarter of that put it at most four slabs apart however the
     // products round. No more than ~8 slabs per shot (thicker slabs only add candidates).
     constexpr std::uint32_t reach_slabs = 4;
+    constexpr T prefilter_slack = T(1.0001);  // the prefilter's reach over the exact test's
     const T eps = std::numeric_limits<T>::epsilon();
-    T width = T(2) * widest * T(1.0001) * (T(1) + T(64) * eps) / T(reach_slabs);
+    T width = T(2) * widest * prefilter_slack * (T(1) + T(64) * eps) / T(reach_slabs);
     const T max_slabs = T(8 * n + 64);
     if ((hi - lo) / width + T(1) > max_slabs)
       width = std::max(width, (hi - lo) / (max_slabs - T(1)));
@@ -1484,7 +1492,6 @@ private:
     // (most batches have none); the exact tests follow, in the order found.
     const T *sx = sorted_[0].data(), *sy = sorted_[1].data(), *sz = sorted_[2].data(),
             *sr = sorted_[3].data();
-    using B = xsimd::batch<T>;
     std::size_t found = 0;
     for (std::uint32_t x = 0; x < n; ++x) {
       const std::uint32_t k = cell_of_[cell_members_[x]];
@@ -1500,7 +1507,7 @@ private:
           if constexpr (std::is_same_v<S, T>) return a[y];
           else return S::load_unaligned(a + y);
         };
-        const S reach = (S(rp) + load(sr)) * T(1.0001);
+        const S reach = (S(rp) + load(sr)) * prefilter_slack;
         const S dx = S(xp) - load(sx), dy = S(yp) - load(sy), dz = S(zp) - load(sz);
         return !(dx * dx + dy * dy + dz * dz > reach * reach);
       };
@@ -1508,15 +1515,7 @@ private:
         out[count] = std::uint64_t(x) << 32 | y;
         count += near;
       };
-      std::uint32_t y = x + 1;
-      for (; y + B::size <= end; y += B::size) {
-        const auto near = within.template operator()<B>(y);
-        if (!xsimd::any(near)) continue;
-        alignas(64) T flag[B::size];
-        xsimd::select(near, B(T(1)), B(T(0))).store_aligned(flag);
-        for (std::uint32_t j = 0; j < B::size; ++j) keep(y + j, flag[j] != T(0));
-      }
-      for (; y < end; ++y) keep(y, within.template operator()<T>(y));
+      detail::scan_in_batches<T>(x + 1, end, within, keep);
       found = count;
     }
     for (std::size_t k = 0; k < found; ++k)

@@ -64,6 +64,7 @@
 #include <vector>
 #include <xsimd/xsimd.hpp>
 
+#include "peendem/core/detail/batch_scan.hpp"
 #include "peendem/core/error.hpp"
 #include "peendem/core/particles.hpp"
 #include "peendem/spatial/detail/radix_sort.hpp"
@@ -684,7 +685,6 @@ private:
     const T *sx = sorted_x_.data(), *sy = sorted_y_.data(), *sz = sorted_z_.data();
     const T* sr = sorted_radius_.data();
     const std::uint32_t* index = order_.data();
-    using B = xsimd::batch<T>;
     for (std::size_t p = 0, e = 0; p < n; ++p) {
       e = std::max(e, p + 1);
       while (e < n && key[e] <= key[p] + 1) ++e;
@@ -694,15 +694,10 @@ private:
         out[count] = pack_pair(ip, index[q], index_bits);
         count += near;
       };
-      std::size_t q = p + 1;
-      for (; q + B::size <= e; q += B::size) {  // most batches hold no candidate
-        const auto near = within_cutoff<B>(xp, yp, zp, rp, sx, sy, sz, sr, q);
-        if (!xsimd::any(near)) continue;
-        alignas(64) T flag[B::size];
-        xsimd::select(near, B(T(1)), B(T(0))).store_aligned(flag);
-        for (std::size_t k = 0; k < B::size; ++k) keep(q + k, flag[k] != T(0));
-      }
-      for (; q < e; ++q) keep(q, within_cutoff<T>(xp, yp, zp, rp, sx, sy, sz, sr, q));
+      const auto near = [&]<class S>(std::size_t q) {
+        return within_cutoff<S>(xp, yp, zp, rp, sx, sy, sz, sr, q);
+      };
+      detail::scan_in_batches<T>(p + 1, e, near, keep);  // most batches hold no candidate
     }
     take_found_pairs(count, index_bits, n);
     finish_build({n, count, 0, 0, 0, int(std::bit_width(last_slab)), false, h, true});
