@@ -84,7 +84,10 @@ std::map<std::uint64_t, V3> velocities_by_id(const Sim& sim) {
 
 TEST_CASE("a free stream: the same impacts as fixed stepping, at the emitted velocity") {
   const auto fixed = free_stream(0);
-  for (const auto& [substeps, jumps] : {std::pair{2, true}, {16, true}, {64, true}, {64, false}}) {
+  for (const auto& setting : {std::pair{2, true}, {16, true}, {64, true}, {64, false}}) {
+    // (Named copies: CAPTURE's lambda may not capture structured bindings in clang 14.)
+    const int substeps = setting.first;
+    const bool jumps = setting.second;
     CAPTURE(substeps);
     CAPTURE(jumps);
     const auto multi = free_stream(substeps, jumps);
