@@ -59,8 +59,10 @@ TEST_CASE_TEMPLATE("fixed restitution", T, double, float) {
   }
   CHECK(parameter_of([] { peendem::FixedRestitution<T>(T(0), T(0.5)); }) == "normal");
   CHECK(parameter_of([] { peendem::FixedRestitution<T>(T(0.5), T(1.01)); }) == "tangential");
-  CHECK(parameter_of([] { peendem::FixedRestitution<T>(std::numeric_limits<T>::quiet_NaN()); }) ==
-        "normal");
+  // (void): without it clang reads the statement as a declaration of a variable quiet_NaN.
+  CHECK(parameter_of([] {
+          (void)peendem::FixedRestitution<T>(std::numeric_limits<T>::quiet_NaN());
+        }) == "normal");
   CHECK_NOTHROW(peendem::FixedRestitution<T>(T(1)));
 }
 
