@@ -1,7 +1,7 @@
 // Resolved shot-target contacts in the scene (SceneSettings::resolved_steps_per_contact):
 // exact CoR at the paper's coarse step, the same result as integrate/binary_impact.hpp's
 // resolved impact, the record of the touch, the energy ledger, and the hand-back to
-// dt-sampling when another shot arrives during the contact.
+// dt-sampling when another shot arrives during the contact (at the step it first touches).
 #include <doctest/doctest.h>
 
 #include <cmath>
@@ -119,6 +119,30 @@ TEST_CASE("a shot that arrives during a resolved contact hands it back to dt-sam
   REQUIRE(!log.empty());
   CHECK(log[0].time == doctest::Approx(lead).epsilon(1e-9));  // A's record keeps its touch
   for (const auto& r : log) CHECK(std::isfinite(r.rebound_velocity.norm()));
+}
+
+TEST_CASE("the hand-back happens at the step the arriving shot first touches") {
+  // The scene above, stepped by hand: after each step the store holds the positions its force
+  // evaluation saw, so at the first step where B overlaps A, A's contact must be back already
+  // (a check that read the previous step's touching pairs would hand it back a step late).
+  const double dt = 0.2 * rayleigh;
+  const V3 va(0, 0, -20);
+  const double lead = 2.5 * dt;
+  const V3 a0 = V3(0, 0, radius) - lead * va;
+  ShotList<double> shots({shot(a0, va), shot(V3(0, 0, 3 * radius + 1e-6), V3(0, 0, -50),
+                                             lead + 4 * dt)});
+  Simulation sim(settings(64, 0.0, 2), HertzMindlinExact{}, FixedRestitution<double>(0.4),
+                 HashedCellList<double>(0.25 * radius), std::move(shots), ImpactLog<double>{});
+  bool touched = false;
+  for (int k = 0; k < 400 && !touched; ++k) {
+    sim.step();
+    const auto& p = sim.particles();
+    if (p.size() < 2) continue;
+    touched = (V3(p.position[0]) - V3(p.position[1])).norm() < 2 * radius;
+    CAPTURE(k);
+    CHECK(sim.aborted_resolved_contacts() == (touched ? 1u : 0u));
+  }
+  CHECK(touched);
 }
 
 TEST_CASE("resolved_steps_per_contact: 0 (off) or 8..100000") {

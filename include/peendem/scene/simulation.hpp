@@ -728,7 +728,8 @@ private:
     for (std::size_t k = 0; k < view.size(); ++k) {
       const std::uint32_t i = view.first(k), j = view.second(k);
       const T reach = radius[i] + radius[j];
-      if (touching_offset(i, j).squaredNorm() < reach * reach) touching_.push_back(std::uint32_t(k));
+      if (touching_offset(i, j).squaredNorm() < reach * reach)
+        touching_.push_back(std::uint32_t(k));
     }
   }
 
