@@ -338,6 +338,40 @@ TEST_CASE("energy_growth: kinetic energy injected from outside is caught at the 
   CHECK(number_after(m, "this shot has ") == doctest::Approx(0.5 * mass * 4 * v * v).epsilon(1e-8));
 }
 
+/// Sets a ballistically flying shot's velocity at the end of one step, unbooked (a test-only
+/// observer, before the guards; multi-rate stepping gives no mutable access to those shots).
+struct BallisticKick {
+  std::uint64_t at_step = 0;
+  std::uint64_t shot_id = 0;
+  V3 velocity = V3::Zero();
+  template <class Sim>
+  void on_step(const Sim& s) const {
+    if (s.steps() < at_step || done) return;
+    auto& store = const_cast<ParticleStore<double>&>(s.ballistic_particles());
+    REQUIRE(store.index_of(shot_id) < store.size());
+    store.velocity.set(store.index_of(shot_id), velocity);
+    done = true;
+  }
+  mutable bool done = false;
+};
+
+TEST_CASE("energy_growth: the culprit named may be a shot flying ballistically (multi-rate)") {
+  const double v = 10;
+  auto settings = small_settings(0.2 * rayleigh, 2);
+  settings.multi_rate.substeps = 8;
+  ShotList<double> list({shot_at(V3(0, 0, 5e-3), V3(0, 0, -v)),
+                         shot_at(V3(2e-3, 0, 5e-3), V3(0, 0, -v))});
+  Simulation sim(settings, HertzExact{}, FixedRestitution<double>(0.4), NoPairs{},
+                 std::move(list), BallisticKick{16, 1, V3(0, 0, -2 * v)},
+                 EnergyGrowthGuard<double>(1e-2, 1));
+  const std::string m = guard_message([&] { sim.run(steps(400)); });
+  CAPTURE(m);
+  REQUIRE(sim.particles().empty());  // both shots fly ballistically: none is fine-stepped
+  CHECK(contains(m, "'energy_growth': shot 1,"));
+  CHECK(contains(m, "energy entered unbooked"));
+  CHECK(number_after(m, "this shot has ") == doctest::Approx(0.5 * mass * 4 * v * v).epsilon(1e-8));
+}
+
 /// A contact law with its damping sign flipped: each contact gives energy back (CoR ~ 1/e).
 struct GainingLaw : HertzExact {
   ContactCoefficients<double> coefficients(const PairProperties<double>& p, double e, double e_t,

@@ -353,6 +353,8 @@ private:
 ///    ledger's full balance, expected_kinetic_energy(), by more than unbooked_tolerance *
 ///    emitted (the ledger closes to rounding: 1e-9 of emitted is far above it, see
 ///    tests/scene/test_simulation.cpp and benchmarks/soak/RESULTS.md).
+/// The diagnostic names the shot with the most kinetic energy, fine-stepped or (multi-rate
+/// stepping) flying ballistically.
 template <class T = double>
 class EnergyGrowthGuard {
 public:
@@ -398,17 +400,25 @@ public:
     else
       what << limit << " J = emitted - removed + gravity work (" << budget << " J) + "
            << relative_tolerance_ << " * emitted (" << ledger.emitted << " J): contacts made energy";
+    // The shot with the most kinetic energy, the likeliest culprit: among the fine-stepped
+    // shots and, with multi-rate stepping, the ones flying ballistically too.
     const auto& s = sim.particles();
-    std::size_t top = 0;  // the shot with the most kinetic energy: the likeliest culprit
+    const auto* top_store = &s;
+    std::size_t top = 0;
     T top_energy = -std::numeric_limits<T>::infinity();
-    for (std::size_t i = 0; i < s.size(); ++i) {
-      const T e = T(0.5) * s.mass(i) * s.velocity[i].squaredNorm() +
-                  T(0.5) * s.angular_velocity[i].squaredNorm() / s.inverse_inertia(i);
-      if (!(e <= top_energy)) top = i, top_energy = e;
-    }
-    if (s.empty()) detail::throw_guard(kind, sim, "none (no shot in the scene)", what.str());
+    const auto search = [&](const auto& store) {
+      for (std::size_t i = 0; i < store.size(); ++i) {
+        const T e = T(0.5) * store.mass(i) * store.velocity[i].squaredNorm() +
+                    T(0.5) * store.angular_velocity[i].squaredNorm() / store.inverse_inertia(i);
+        if (!(e <= top_energy)) top_store = &store, top = i, top_energy = e;
+      }
+    };
+    search(s);
+    if constexpr (requires { sim.ballistic_particles(); }) search(sim.ballistic_particles());
+    if (top_energy == -std::numeric_limits<T>::infinity())
+      detail::throw_guard(kind, sim, "none (no shot in the scene)", what.str());
     what << "; this shot has " << top_energy << " J, the most";
-    detail::throw_guard(kind, sim, s.id(top), what.str());
+    detail::throw_guard(kind, sim, top_store->id(top), what.str());
   }
 
 private:
