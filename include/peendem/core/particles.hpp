@@ -223,6 +223,11 @@ public:
   [[nodiscard]] T inverse_inertia(std::size_t i) const noexcept { return inverse_inertia_[i]; }
   [[nodiscard]] id_type id(std::size_t i) const noexcept { return id_[i]; }
   [[nodiscard]] std::uint32_t material_index(std::size_t i) const noexcept { return material_[i]; }
+  /// Particle i's kinetic energy (J), translation and rotation.
+  [[nodiscard]] T kinetic_energy(std::size_t i) const noexcept {
+    return T(0.5) * mass(i) * velocity[i].squaredNorm() +
+           T(0.5) * angular_velocity[i].squaredNorm() / inverse_inertia(i);
+  }
   /// The id the next added particle receives (checkpointing restores it).
   [[nodiscard]] id_type next_id() const noexcept { return next_id_; }
 

@@ -408,8 +408,7 @@ public:
     T top_energy = -std::numeric_limits<T>::infinity();
     const auto search = [&](const auto& store) {
       for (std::size_t i = 0; i < store.size(); ++i) {
-        const T e = T(0.5) * store.mass(i) * store.velocity[i].squaredNorm() +
-                    T(0.5) * store.angular_velocity[i].squaredNorm() / store.inverse_inertia(i);
+        const T e = store.kinetic_energy(i);
         if (!(e <= top_energy)) top_store = &store, top = i, top_energy = e;
       }
     };

@@ -474,8 +474,8 @@ public:
   /// Translational plus rotational kinetic energy of all shots (J).
   [[nodiscard]] T kinetic_energy() const noexcept {
     T sum = T(0);
-    for (std::size_t i = 0; i < store_.size(); ++i) sum += kinetic_energy_of(store_, i);
-    for (std::size_t i = 0; i < ballistic_.size(); ++i) sum += kinetic_energy_of(ballistic_, i);
+    for (std::size_t i = 0; i < store_.size(); ++i) sum += store_.kinetic_energy(i);
+    for (std::size_t i = 0; i < ballistic_.size(); ++i) sum += ballistic_.kinetic_energy(i);
     return sum;
   }
 
@@ -491,11 +491,6 @@ private:
     forced_.push_back(i);
   }
 
-  static T kinetic_energy_of(const ParticleStore<T>& s, std::size_t i) noexcept {
-    return T(0.5) * s.mass(i) * s.velocity[i].squaredNorm() +
-           T(0.5) * s.angular_velocity[i].squaredNorm() / s.inverse_inertia(i);
-  }
-  T kinetic_energy_of(std::size_t i) const noexcept { return kinetic_energy_of(store_, i); }
 
   /// Books each contact's and gravity's share of this kick's kinetic-energy change, then kicks;
   /// with `and_drift`, each shot also drifts by the step dt with its kicked velocity in the
@@ -673,7 +668,7 @@ private:
     for (std::size_t i = n; i-- > 0;) {
       if (domain.contains(x[i], y[i], z[i])) continue;
       require_finite_state(s, i);
-      energy_.removed += kinetic_energy_of(s, i);
+      energy_.removed += s.kinetic_energy(i);
       ++shots_removed_;
       resolved_.erase(s.id(i));  // (a shot on a resolved contact is at the target; none flies)
       // An open contact of this shot ends at this step's evaluation.
@@ -1316,7 +1311,7 @@ private:
     const std::size_t i = store_.size();
     add_to_store(now, p.id);
     store_.force.set(i, store_.mass(i) * settings_.gravity);  // as an evaluation would give
-    energy_.emitted += kinetic_energy_of(i);
+    energy_.emitted += store_.kinetic_energy(i);
     return true;
   }
 
@@ -1679,13 +1674,13 @@ private:
         released_.push_back(id);
       }
       if (quiet_stamp_ == store_.changes()) wake_[i] = 0;  // moved by its trajectory
-      const T before = kinetic_energy_of(i);
+      const T before = store_.kinetic_energy(i);
       note_jump(Vector3(b.position - store_.position[i]));
       store_.position.set(i, b.position);
       store_.velocity.set(i, b.velocity);
       store_.angular_velocity.set(i, b.angular_velocity);
       note_speed(i);
-      const T w = kinetic_energy_of(i) - before;
+      const T w = store_.kinetic_energy(i) - before;
       c.work += w;
       energy_.shot_target_work += w;
     }
