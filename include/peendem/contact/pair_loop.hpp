@@ -621,7 +621,8 @@ std::size_t particle_bound(const Access& particles, const PairList& pairs) noexc
 
 template <class Lanes, class Law, class T, class Access, class H, class Emit>
 void pair_loop(const Law& law, const ContactCoefficients<T>& coefficients, const Access& particles,
-               const PairList& pairs, H* history, T dt, Emit&& emit, std::size_t bound = 0,
+               const PairList& pairs, H* history, T dt, Emit&& emit,
+               [[maybe_unused]] std::size_t bound = 0,  // (read by the AVX-512 listing only)
                bool pair_index = true) {
   using S = typename lane_type<Lanes, T>::type;
   constexpr std::size_t W = lane_io<S>::width;
