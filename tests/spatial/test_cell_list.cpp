@@ -371,6 +371,85 @@ TEST_CASE_TEMPLATE("a travel bound skips the measurement, never a rebuild or rep
   CHECK(told.measurement_count() == before + 1);
 }
 
+TEST_CASE_TEMPLATE("a moving frame: a jet flying together rebuilds rarely, every contact listed",
+                   T, double, float) {
+  // 200 particles fly straight at -100 m/s along z, each with its own +-8 m/s on every axis
+  // (they pass through each other: contacts form and end); now and then one is added or
+  // removed. One list measures in its moving frame, told each step's bound on the moves in
+  // that frame; one at rest, told the bound on the moves; one measures at every step. All
+  // three list every pair touching at every step; the moving frame rebuilds far less often.
+  std::mt19937_64 rng(29);
+  const double skin = 2e-4, dt = 2e-7;
+  ParticleStore<T> store;
+  std::uniform_real_distribution<double> jitter(-8, 8);
+  const auto add = [&](std::size_t n) {
+    add_cloud(store, rng, n, -0.004, 0.008, 0.2e-3, 0.4e-3);
+    for (std::size_t i = store.size() - n; i < store.size(); ++i) {
+      V3<double> v;
+      for (int a = 0; a < 3; ++a) v[a] = jitter(rng);  // one draw per statement
+      v.z() -= 100;
+      store.velocity.set(i, v.cast<T>());
+    }
+  };
+  add(200);
+  HashedCellList<T> moving{T(skin)}, still{T(skin)}, measured{T(skin)};
+  // The largest speed (m/s) relative to a frame, and the drift's rounding (16 eps of the
+  // largest coordinate the run reaches, ~0.04 m).
+  const auto fastest = [&](const std::array<T, 3>& u) {
+    double most = 0;
+    for (std::size_t i = 0; i < store.size(); ++i) {
+      const V3<T> v = store.velocity[i];
+      most = std::max(most, (v.template cast<double>() - V3<double>(u[0], u[1], u[2])).norm());
+    }
+    return most;
+  };
+  const double rounding = 16 * std::numeric_limits<T>::epsilon() * 0.05;
+  const auto listed = [](const HashedCellList<T>& list, std::uint32_t i, std::uint32_t j) {
+    for (std::size_t k = list.row_offsets()[i]; k < list.row_offsets()[i + 1]; ++k)
+      if (list.pairs().second(k) == j) return true;
+    return false;
+  };
+  std::size_t touching = 0, missing = 0, stale = 0;
+  for (int step = 0; step < 1500; ++step) {
+    CAPTURE(step);
+    const T moving_bound = T(dt * fastest(moving.frame_velocity()) * (1 + 1e-6) + rounding);
+    const T still_bound = T(dt * fastest({}) * (1 + 1e-6) + rounding);
+    T* x[3] = {store.position.x(), store.position.y(), store.position.z()};
+    for (int a = 0; a < 3; ++a)
+      for (std::size_t i = 0; i < store.size(); ++i)
+        x[a][i] += T(dt) * store.velocity.component(a)[i];
+    if (step % 97 == 50) add(1);
+    if (step % 89 == 30) store.remove_at(std::size_t(step) % store.size());
+    const bool a = moving.update(store, moving_bound, T(dt)), b = still.update(store, still_bound),
+               c = measured.update(store);
+    REQUIRE(b == c);  // at rest, the bound only spares measurements
+    (void)a;
+    // Whether the list was kept, repaired or rebuilt, it is current: every move (in its frame)
+    // within skin/2 of the reference.
+    stale += moving.needs_rebuild(store) + still.needs_rebuild(store);
+    for (std::uint32_t i = 0; i < store.size(); ++i)
+      for (std::uint32_t j = i + 1; j < store.size(); ++j) {
+        if (!(distance(store, i, j) < cutoff(store, i, j, 0.0))) continue;
+        ++touching;
+        missing += !listed(moving, i, j) + !listed(still, i, j) + !listed(measured, i, j);
+      }
+  }
+  CHECK(touching > 100);
+  CHECK(missing == 0);
+  CHECK(stale == 0);
+  // The frame moves with the jet, within its spread; the list at rest has none.
+  const auto u = moving.frame_velocity();
+  CHECK(std::abs(double(u[2]) + 100) < 8);
+  CHECK(std::abs(double(u[0])) < 8);
+  CHECK(still.frame_velocity() == std::array<T, 3>{});
+  // In the frame the particles move at most ~14 m/s instead of ~114: about 8x fewer builds.
+  CAPTURE(moving.rebuild_count());
+  CAPTURE(still.rebuild_count());
+  CHECK(still.rebuild_count() == measured.rebuild_count());
+  CHECK(moving.rebuild_count() * 4 < still.rebuild_count());
+  CHECK(moving.repair_count() > 20);
+}
+
 TEST_CASE("particle-set stamps: a copy keeps its stamp, a change never repeats one") {
   std::mt19937_64 rng(23);
   ParticleStore<double> a, b;

@@ -43,6 +43,7 @@
 
 #include <Eigen/Core>
 #include <algorithm>
+#include <concepts>
 #include <array>
 #include <cmath>
 #include <cstddef>
@@ -210,6 +211,13 @@ public:
   /// Whether the pair source takes a bound on the shots' travel per update (HashedCellList).
   static constexpr bool pairs_take_travel =
       requires(Pairs& p, const ParticleStore<T>& s) { p.update(s, T(0)); };
+  /// Whether it also measures the moves in a frame of its own (HashedCellList: the elapsed
+  /// time per update, and frame_velocity()); the travel bound is then relative to that frame.
+  static constexpr bool pairs_take_frame =
+      pairs_take_travel && requires(Pairs& p, const ParticleStore<T>& s) {
+        p.update(s, T(0), T(0));
+        { p.frame_velocity()[2] } -> std::convertible_to<T>;
+      };
 
   struct TargetStart {
     TargetImpact<T> impact;
@@ -569,9 +577,10 @@ private:
   /// The pair source's update. Without gravity or multi-rate stepping, a HashedCellList also
   /// gets a bound on this step's travel, so it measures the shots' moves only when the bounds
   /// since its last measurement could add up to half its skin (same list, same rebuilds).
-  /// The bound: dt times a bound on every shot's |vx| + |vy| + |vz| (kept by note_speed at
-  /// each change of a velocity: the kicks of the pushed shots, a new shot, a resolved contact's
-  /// sample; measured afresh after each rebuild or repair), plus the resolved contacts' jumps
+  /// The bound: dt times a bound on every shot's speed (relative to the list's frame when it
+  /// takes one, travel_speed_squared; kept by note_speed at each change of a velocity: the
+  /// kicks of the pushed shots, a new shot, a resolved contact's sample; measured afresh after
+  /// each rebuild or repair), plus the resolved contacts' jumps
   /// (note_jump), a relative 1e-9 (64 eps for float), and 16 eps of the domain's largest
   /// coordinate for the drift's rounding. Whatever else moves shots (mutable particles(), a
   /// checkpoint, a ballistic jump, a kick of all shots) forgets the bound: the next update
@@ -579,16 +588,16 @@ private:
   void update_pairs() {
     if constexpr (pairs_take_travel) {
       if (!has_gravity_ && !settings_.multi_rate.enabled()) {
+        const T dt = settings_.time_step;
+        const T slack = std::max(T(1e-9), T(64) * std::numeric_limits<T>::epsilon());
+        const T travel =  // unknown: infinite, which measures
+            travel_.speed_known
+                ? (dt * std::sqrt(travel_.speed_squared) + travel_.jump) * (T(1) + slack) +
+                      travel_.drift_rounding
+                : std::numeric_limits<T>::infinity();
         bool changed;
-        if (travel_.speed_known) {
-          const T slack = std::max(T(1e-9), T(64) * std::numeric_limits<T>::epsilon());
-          const T travel =
-              (settings_.time_step * travel_.speed_bound + travel_.jump) * (T(1) + slack) +
-              travel_.drift_rounding;
-          changed = pairs_.update(store_, travel);
-        } else {
-          changed = pairs_.update(store_);
-        }
+        if constexpr (pairs_take_frame) changed = pairs_.update(store_, travel, dt);
+        else changed = pairs_.update(store_, travel);
         travel_.jump = T(0);
         if (changed || !travel_.speed_known) measure_speed_bound();
         return;
@@ -596,12 +605,12 @@ private:
     }
     pairs_.update(store_);
   }
-  /// Shot i's velocity changed: a kept bound takes its path speed (a NaN poisons it).
+  /// Shot i's velocity changed: a kept bound takes its speed (a NaN poisons it).
   void note_speed(std::size_t i) noexcept {
     if constexpr (pairs_take_travel) {
       if (!travel_.speed_known) return;
-      const T path = path_speed(store_, i);
-      if (!(path <= travel_.speed_bound)) travel_.speed_bound = path;
+      const T speed_squared = travel_speed_squared(i);
+      if (!(speed_squared <= travel_.speed_squared)) travel_.speed_squared = speed_squared;
     }
   }
   /// A shot was moved by d other than by its drift (kept while the bound is).
@@ -621,15 +630,25 @@ private:
       T bound = T(0);
       std::uint32_t not_numbers = 0;
       for (std::size_t i = 0; i < store_.size(); ++i) {
-        const T path = path_speed(store_, i);
-        bound = std::max(bound, path);
-        not_numbers += path != path;
+        const T speed_squared = travel_speed_squared(i);
+        bound = std::max(bound, speed_squared);
+        not_numbers += speed_squared != speed_squared;
       }
-      travel_.speed_bound = not_numbers ? std::numeric_limits<T>::quiet_NaN() : bound;
+      travel_.speed_squared = not_numbers ? std::numeric_limits<T>::quiet_NaN() : bound;
       travel_.speed_known = true;
     }
   }
 
+  /// Shot i's squared speed relative to the pair list's frame (at rest if it takes none): its
+  /// drift by dt moves it dt times that speed in the frame.
+  T travel_speed_squared(std::size_t i) const noexcept {
+    Vector3 v = store_.velocity[i];
+    if constexpr (pairs_take_frame) {
+      const auto& u = pairs_.frame_velocity();
+      v -= Vector3(u[0], u[1], u[2]);
+    }
+    return v.squaredNorm();
+  }
   /// |vx| + |vy| + |vz| of shot i of s: at least its speed, and what its drift by dt covers
   /// along a path, over dt.
   static T path_speed(const ParticleStore<T>& s, std::size_t i) noexcept {
@@ -1908,12 +1927,12 @@ private:
   std::size_t due_count_ = 0;
   std::uint64_t quiet_stamp_ = no_forced_list;
   std::uint64_t due_step_ = no_forced_list, checked_step_ = no_forced_list;
-  // update_pairs' travel bound: while speed_known, speed_bound bounds every shot's
-  // path_speed in the particle store; jump is this step's largest non-drift move;
+  // update_pairs' travel bound: while speed_known, speed_squared bounds every shot's
+  // travel_speed_squared in the particle store; jump is this step's largest non-drift move;
   // drift_rounding is 16 eps of the domain's largest coordinate (set at construction).
   struct TravelBound {
     bool speed_known = false;
-    T speed_bound = T(0);
+    T speed_squared = T(0);
     T jump = T(0);
     T drift_rounding = T(0);
   };

@@ -40,6 +40,16 @@
 // exactly those of `update(store)`. A scene with no particle faster than about
 // skin / (2 dt) then measures once per rebuild instead of once per step.
 //
+// Moving frame: `update(store, travel, elapsed)` says also that `elapsed` seconds passed since
+// the previous update. The list then measures the displacements in a frame moving at
+// frame_velocity(), the midpoint of the particles' velocity box at the last build (a jet, a
+// chute flow: the particles move together), and `travel` bounds the moves in that frame. Any
+// common offset U keeps the Verlet argument, |x_i - x_j| >= |ref_i - ref_j| - |x_i - ref_i - U|
+// - |x_j - ref_j - U|, so the criterion is |x_i - ref_i - U| <= skin/2 with U = frame_velocity
+// times the time since the build (summed; its roundings, 4 eps of |U| per update, go into the
+// travel). A stream of shots going in and coming back at 100 and 40 m/s moves at most 70 m/s
+// in the frame of -30 m/s. The other updates leave U as it is.
+//
 // Repair: when only the particle set changed (a stream's shot emitted or removed), `update`
 // repairs the list instead of rebuilding it, provided every remaining particle is still within
 // skin/2 of its reference and at most repair_addition_limit particles are new. Kept pairs are
@@ -51,6 +61,7 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <bit>
 #include <cfloat>
 #include <cmath>
@@ -122,6 +133,25 @@ public:
     return update_measuring(store);
   }
 
+  /// As update(store, travel), `elapsed` (s) after the previous update, with the moves measured
+  /// and `travel` bounding them in the frame moving at frame_velocity() (see the header). The
+  /// first such call has the next build choose a frame (until then it is at rest).
+  bool update(const ParticleStore<T>& store, T travel, T elapsed) {
+    moving_frame_ = true;
+    T shifted = T(0);
+    for (int a = 0; a < 3; ++a) {
+      frame_shift_[a] += frame_velocity_[a] * elapsed;
+      shifted += std::abs(frame_shift_[a]) + std::abs(frame_velocity_[a] * elapsed);
+    }
+    return update(store, travel + T(4) * std::numeric_limits<T>::epsilon() * shifted);
+  }
+
+  /// The velocity (m/s) of the frame the moves are measured in: zero unless a caller gives
+  /// elapsed times (update(store, travel, elapsed)); then chosen at each build.
+  [[nodiscard]] const std::array<T, 3>& frame_velocity() const noexcept {
+    return frame_velocity_;
+  }
+
   /// True before the first build, after `invalidate()`, when the particle ids differ from the
   /// last build (count, order or identity), or when a particle moved more than skin/2 since.
   [[nodiscard]] bool needs_rebuild(const ParticleStore<T>& store) const noexcept {
@@ -171,6 +201,7 @@ public:
     ref_x_.assign(position[0], position[0] + n);
     ref_y_.assign(position[1], position[1] + n);
     ref_z_.assign(position[2], position[2] + n);
+    if (moving_frame_) choose_frame(store);
 
     // Margins: the pair test runs in T (relative error ~ a few eps_T), and floor(x / h) in
     // double misplaces a cell boundary by at most ~2 eps_double |x|, on either side.
@@ -454,6 +485,7 @@ private:
     const T* y = store.position.y();
     const T* z = store.position.z();
     const T *rx = ref_x_.data(), *ry = ref_y_.data(), *rz = ref_z_.data();
+    const T ux = frame_shift_[0], uy = frame_shift_[1], uz = frame_shift_[2];
     T largest = T(0);
     constexpr std::size_t block = 512;  // branch-free inner loop, early exit per block
     for (std::size_t begin = 0; begin < n; begin += block) {
@@ -461,7 +493,7 @@ private:
       T block_largest = T(0);
       std::uint32_t moved = 0;  // a count, not a bool: the compiler vectorises the sum
       for (std::size_t i = begin; i < end; ++i) {
-        const T dx = x[i] - rx[i], dy = y[i] - ry[i], dz = z[i] - rz[i];
+        const T dx = x[i] - rx[i] - ux, dy = y[i] - ry[i] - uy, dz = z[i] - rz[i] - uz;
         const T d2 = dx * dx + dy * dy + dz * dz;
         moved += !(d2 <= limit);  // NaN counts: build() reports it
         block_largest = std::max(block_largest, d2);
@@ -539,6 +571,19 @@ private:
       sorted_radius_[p] = radius[i];
     }
   }
+  /// The moving frame of a build (see the header): the midpoint of the velocity box, at rest if
+  /// that is not finite; its shift starts at zero with the new references.
+  void choose_frame(const ParticleStore<T>& store) noexcept {
+    const std::size_t n = store.size();
+    for (int a = 0; a < 3; ++a) {
+      const T* v = store.velocity.component(a);
+      T lo = n ? v[0] : T(0), hi = lo;
+      for (std::size_t i = 1; i < n; ++i) lo = std::min(lo, v[i]), hi = std::max(hi, v[i]);
+      const T middle = lo / T(2) + hi / T(2);
+      frame_velocity_[a] = std::isfinite(middle) ? middle : T(0);
+      frame_shift_[a] = T(0);
+    }
+  }
   /// What every build ends with: the list is current, and its figures.
   void finish_build(const BuildStats& stats) noexcept {
     built_ = true;
@@ -577,16 +622,22 @@ private:
     spare_ref_y_.resize(n);
     spare_ref_z_.resize(n);
     added_.clear();
+    const T ux = frame_shift_[0], uy = frame_shift_[1], uz = frame_shift_[2];
     for (std::size_t c = 0; c < n; ++c) {
       const std::uint32_t o = old_index_[c];
       if (o == none) {
         if (!(std::isfinite(x[c]) && std::isfinite(y[c]) && std::isfinite(z[c]))) return false;
         if (added_.size() == repair_addition_limit) return false;
         added_.push_back(static_cast<std::uint32_t>(c));
-        spare_ref_x_[c] = x[c], spare_ref_y_[c] = y[c], spare_ref_z_[c] = z[c];
+        // Its reference as at the build, in the frame: its position less the frame's shift
+        // (the move that rounding leaves counts as a kept particle's does).
+        const T rx = x[c] - ux, ry = y[c] - uy, rz = z[c] - uz;
+        spare_ref_x_[c] = rx, spare_ref_y_[c] = ry, spare_ref_z_[c] = rz;
+        const T dx = x[c] - rx - ux, dy = y[c] - ry - uy, dz = z[c] - rz - uz;
+        largest = std::max(largest, dx * dx + dy * dy + dz * dz);
         continue;
       }
-      const T dx = x[c] - ref_x_[o], dy = y[c] - ref_y_[o], dz = z[c] - ref_z_[o];
+      const T dx = x[c] - ref_x_[o] - ux, dy = y[c] - ref_y_[o] - uy, dz = z[c] - ref_z_[o] - uz;
       const T d2 = dx * dx + dy * dy + dz * dz;
       if (!(d2 <= limit)) return false;
       largest = std::max(largest, d2);
@@ -625,7 +676,7 @@ private:
     had_previous_ = true;
     ids_.assign(id, id + n);
     ids_stamp_ = store.changes();
-    travel_ = travel_from(largest);  // new particles are at their references
+    travel_ = travel_from(largest);
     ref_x_.swap(spare_ref_x_);
     ref_y_.swap(spare_ref_y_);
     ref_z_.swap(spare_ref_z_);
@@ -758,6 +809,9 @@ private:
   std::vector<id_type> ids_, previous_ids_;
   std::uint64_t ids_stamp_ = std::numeric_limits<std::uint64_t>::max();  // of ids_
   T travel_ = std::numeric_limits<T>::infinity();  // bound on the largest move (update)
+  // The moving frame (update with elapsed times): its velocity, and its shift since the build.
+  bool moving_frame_ = false;
+  std::array<T, 3> frame_velocity_{}, frame_shift_{};
   std::vector<std::uint32_t> first_, second_, previous_first_, previous_second_;
   std::vector<std::size_t> row_start_;
 
