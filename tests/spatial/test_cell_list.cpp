@@ -377,7 +377,8 @@ TEST_CASE_TEMPLATE("a moving frame: a jet flying together rebuilds rarely, every
   // (they pass through each other: contacts form and end); now and then one is added or
   // removed. One list measures in its moving frame, told each step's bound on the moves in
   // that frame; one at rest, told the bound on the moves; one measures at every step. All
-  // three list every pair touching at every step; the moving frame rebuilds far less often.
+  // three list every pair touching at every step, and name it among their possible contacts
+  // (which skip most of the list); the moving frame rebuilds far less often.
   std::mt19937_64 rng(29);
   const double skin = 2e-4, dt = 2e-7;
   ParticleStore<T> store;
@@ -409,7 +410,10 @@ TEST_CASE_TEMPLATE("a moving frame: a jet flying together rebuilds rarely, every
       if (list.pairs().second(k) == j) return true;
     return false;
   };
-  std::size_t touching = 0, missing = 0, stale = 0;
+  std::size_t touching = 0, missing = 0, stale = 0, unnamed = 0, named = 0, candidates = 0;
+  // Right after a build, with no move since, only the pairs touching then may touch.
+  std::size_t builds_seen = 0, named_after_build = 0, touching_after_build = 0;
+  std::vector<std::uint8_t> possible[3];
   for (int step = 0; step < 1500; ++step) {
     CAPTURE(step);
     const T moving_bound = T(dt * fastest(moving.frame_velocity()) * (1 + 1e-6) + rounding);
@@ -427,16 +431,46 @@ TEST_CASE_TEMPLATE("a moving frame: a jet flying together rebuilds rarely, every
     // Whether the list was kept, repaired or rebuilt, it is current: every move (in its frame)
     // within skin/2 of the reference.
     stale += moving.needs_rebuild(store) + still.needs_rebuild(store);
+    const HashedCellList<T>* lists[3] = {&moving, &still, &measured};
+    const std::size_t named_before = named;
+    const bool just_built = moving.rebuild_count() > builds_seen;
+    builds_seen = moving.rebuild_count();
+    for (int l = 0; l < 3; ++l) {
+      possible[l].assign(lists[l]->pairs().size(), 0);
+      std::size_t last = 0;
+      bool ascending = true;
+      lists[l]->for_each_possible_contact([&](std::size_t k) {
+        ascending = ascending && (named == 0 || k >= last);
+        last = k;
+        possible[l].at(k) = 1;
+        ++named;
+      });
+      CHECK(ascending);
+      candidates += lists[l]->pairs().size();
+      if (l == 0 && just_built) named_after_build += named - named_before;
+    }
+    const auto named_by = [&](int l, std::uint32_t i, std::uint32_t j) {
+      const HashedCellList<T>& list = *lists[l];
+      for (std::size_t k = list.row_offsets()[i]; k < list.row_offsets()[i + 1]; ++k)
+        if (list.pairs().second(k) == j) return possible[l][k] != 0;
+      return false;
+    };
     for (std::uint32_t i = 0; i < store.size(); ++i)
       for (std::uint32_t j = i + 1; j < store.size(); ++j) {
         if (!(distance(store, i, j) < cutoff(store, i, j, 0.0))) continue;
         ++touching;
         missing += !listed(moving, i, j) + !listed(still, i, j) + !listed(measured, i, j);
+        unnamed += !named_by(0, i, j) + !named_by(1, i, j) + !named_by(2, i, j);
+        touching_after_build += just_built;
       }
   }
   CHECK(touching > 100);
   CHECK(missing == 0);
   CHECK(stale == 0);
+  CHECK(unnamed == 0);
+  CHECK(named < candidates);
+  CHECK(touching_after_build > 0);
+  CHECK(named_after_build <= touching_after_build + builds_seen);  // (+1 a build: roundings)
   // The frame moves with the jet, within its spread; the list at rest has none.
   const auto u = moving.frame_velocity();
   CHECK(std::abs(double(u[2]) + 100) < 8);

@@ -50,6 +50,13 @@
 // travel). A stream of shots going in and coming back at 100 and 40 m/s moves at most 70 m/s
 // in the frame of -30 m/s. The other updates leave U as it is.
 //
+// Possible contacts: after any update, every particle is within largest_move() of its
+// reference (in the frame), so a pair can touch only if its spheres' gap at the references
+// is below twice that. The list keeps each pair's reference gap (lowered by a relative 8 eps
+// for the roundings of both tests), and for_each_possible_contact visits only the pairs
+// below: right after a build none but the touching ones, half the list at most by the time
+// a move reaches skin/2.
+//
 // Repair: when only the particle set changed (a stream's shot emitted or removed), `update`
 // repairs the list instead of rebuilding it, provided every remaining particle is still within
 // skin/2 of its reference and at most repair_addition_limit particles are new. Kept pairs are
@@ -375,10 +382,31 @@ public:
       }
     }
 
-    take_found_pairs(pair_count, index_bits, n);
+    take_found_pairs(pair_count, index_bits, n, radius);
     finish_build({n, pair_count, cell_count,
                   std::size_t(compressed[0] + compressed[1] + compressed[2]),
                   shift[0] + shift[1] + shift[2], key_bits, dense, h});
+  }
+
+  /// A bound (m) on how far any particle moved from its reference (in the frame), as of the
+  /// last update (see the header).
+  [[nodiscard]] T largest_move() const noexcept { return travel_; }
+
+  /// Calls visit(k), k ascending, for every pair k of pairs() whose spheres may touch at the
+  /// positions of the last update (|x_i - x_j| < r_i + r_j; see the header): a superset of the
+  /// touching pairs, usually a small part of the list.
+  template <class Visit>
+  void for_each_possible_contact(const Visit& visit) const {
+    const T limit = T(2) * travel_ * (T(1) + T(8) * std::numeric_limits<T>::epsilon());
+    const T* gap = gaps_.data();
+    const auto below = [&]<class S>(std::size_t k) {
+      if constexpr (std::is_same_v<S, T>) return gap[k] < limit;
+      else return S::load_unaligned(gap + k) < S(limit);
+    };
+    detail::scan_in_batches<T>(std::size_t(0), gaps_.size(), below,
+                               [&](std::size_t k, bool possible) {
+                                 if (possible) visit(k);
+                               });
   }
 
   /// The candidate pairs of the last build: valid until the next rebuild.
@@ -520,8 +548,8 @@ private:
   }
 
   /// Sorts the first `pair_count` packed codes of found_ i-major (they sort as integers) and
-  /// unpacks them into the list and its row offsets.
-  void take_found_pairs(std::size_t pair_count, int index_bits, std::size_t n) {
+  /// unpacks them into the list and its row offsets; then the pairs' reference gaps.
+  void take_found_pairs(std::size_t pair_count, int index_bits, std::size_t n, const T* radius) {
     detail::radix_sort(found_, spare_found_, nullptr, nullptr, pair_count, 2 * index_bits,
                        histogram_);
     first_.resize(pair_count);
@@ -534,6 +562,19 @@ private:
       ++row_start_[first_[k] + 1];
     }
     std::partial_sum(row_start_.begin(), row_start_.end(), row_start_.begin());
+    note_reference_gaps(radius);
+  }
+  /// gaps_: each pair's gap between its spheres at the references, lowered by a relative 8 eps
+  /// of its distance and reach (the roundings of this and of a contact test; see the header).
+  void note_reference_gaps(const T* radius) {
+    const std::size_t pair_count = first_.size();
+    gaps_.resize(pair_count);
+    for (std::size_t k = 0; k < pair_count; ++k) {
+      const std::uint32_t i = first_[k], j = second_[k];
+      const T dx = ref_x_[i] - ref_x_[j], dy = ref_y_[i] - ref_y_[j], dz = ref_z_[i] - ref_z_[j];
+      const T distance = std::sqrt(dx * dx + dy * dy + dz * dz), reach = radius[i] + radius[j];
+      gaps_[k] = distance - reach - T(8) * std::numeric_limits<T>::epsilon() * (distance + reach);
+    }
   }
 
   /// The pair test of every search: the particle at (xp, yp, zp), its radius plus the skin
@@ -680,7 +721,7 @@ private:
     ref_x_.swap(spare_ref_x_);
     ref_y_.swap(spare_ref_y_);
     ref_z_.swap(spare_ref_z_);
-    take_found_pairs(count, index_bits, n);
+    take_found_pairs(count, index_bits, n, store.radius());
     ++repair_count_;
     return true;
   }
@@ -750,7 +791,7 @@ private:
       };
       detail::scan_in_batches<T>(p + 1, e, near, keep);  // most batches hold no candidate
     }
-    take_found_pairs(count, index_bits, n);
+    take_found_pairs(count, index_bits, n, store.radius());
     finish_build({n, count, 0, 0, 0, int(std::bit_width(last_slab)), false, h, true});
     return true;
   }
@@ -770,6 +811,7 @@ private:
         ++row_start_[i + 1];
       }
     std::partial_sum(row_start_.begin(), row_start_.end(), row_start_.begin());
+    note_reference_gaps(radius);
     finish_build({n, first_.size(), 0, 0, 0, 0, false, cell_size});
   }
 
@@ -814,6 +856,7 @@ private:
   std::array<T, 3> frame_velocity_{}, frame_shift_{};
   std::vector<std::uint32_t> first_, second_, previous_first_, previous_second_;
   std::vector<std::size_t> row_start_;
+  std::vector<T> gaps_;  // per pair: the gap at the references, lowered (note_reference_gaps)
 
   int key_bit_budget_ = 64;  // lowered only by tests, to reach the cell-merging path
   bool allow_dense_ = true;  // cleared only by tests, to reach the sparse path
