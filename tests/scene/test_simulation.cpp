@@ -367,6 +367,8 @@ TEST_CASE("without gravity only the pushed shots are kicked: the same log as cle
       using Sim = Simulation<double, HertzMindlinExact, FixedRestitution<double>,
                              HashedCellList<double>, CircularNozzle<double>, ImpactLog<double>,
                              CollisionCounter>;
+      // The list takes the travel bound in its moving frame (spatial/cell_list.hpp).
+      static_assert(Sim::pairs_take_travel && Sim::pairs_take_frame);
       Sim sim(settings, HertzMindlinExact{}, FixedRestitution<double>(0.5),
               HashedCellList<double>(0.1 * shot_radius), CircularNozzle<double>(p),
               ImpactLog<double>{}, CollisionCounter{});

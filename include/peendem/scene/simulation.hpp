@@ -43,9 +43,9 @@
 
 #include <Eigen/Core>
 #include <algorithm>
-#include <concepts>
 #include <array>
 #include <cmath>
+#include <concepts>
 #include <cstddef>
 #include <cstdint>
 #include <iterator>

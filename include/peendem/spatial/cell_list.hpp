@@ -54,8 +54,8 @@
 // reference (in the frame), so a pair can touch only if its spheres' gap at the references
 // is below twice that. The list keeps each pair's reference gap (lowered by a relative 8 eps
 // for the roundings of both tests), and for_each_possible_contact visits only the pairs
-// below: right after a build none but the touching ones, half the list at most by the time
-// a move reaches skin/2.
+// below: right after a build only the ones touching then, more as the moves grow, and the
+// whole list once a move could reach skin/2.
 //
 // Repair: when only the particle set changed (a stream's shot emitted or removed), `update`
 // repairs the list instead of rebuilding it, provided every remaining particle is still within
