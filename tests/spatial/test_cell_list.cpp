@@ -484,6 +484,30 @@ TEST_CASE_TEMPLATE("a moving frame: a jet flying together rebuilds rarely, every
   CHECK(moving.repair_count() > 20);
 }
 
+TEST_CASE("a moving frame is never faster than rest: the frame a build chooses") {
+  // Three particles at 100 m/s: the midpoint of their velocity box, (20, 10, 0) m/s, is
+  // 120 m/s from the third; at rest none is faster than 100. The build keeps the frame at rest.
+  const auto frame_of = [](std::initializer_list<V3<double>> velocities) {
+    ParticleStore<double> store;
+    double x = 0;
+    for (const V3<double>& v : velocities) {
+      store.add(sphere<double>(V3<double>(x, 0, 0), 1e-3));
+      store.velocity.set(store.size() - 1, v);
+      x += 0.01;
+    }
+    HashedCellList<double> list(1e-4);
+    REQUIRE(list.update(store, 0.0, 1e-7));  // the first build, in a frame of its choice
+    return list.frame_velocity();
+  };
+  using Frame = std::array<double, 3>;
+  CHECK(frame_of({{100, 0, 0}, {0, 100, 0}, {-60, -80, 0}}) == Frame{});
+  // Moving together, the frame follows: the box's midpoint.
+  CHECK(frame_of({{100, 0, -90}, {0, 100, -110}, {-60, -80, -100}}) == Frame{20, 10, -100});
+  // A velocity that is not a number leaves the frame at rest, not undefined.
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  CHECK(frame_of({{nan, 0, -100}, {0, 0, -100}}) == Frame{});
+}
+
 TEST_CASE("particle-set stamps: a copy keeps its stamp, a change never repeats one") {
   std::mt19937_64 rng(23);
   ParticleStore<double> a, b;

@@ -612,18 +612,28 @@ private:
       sorted_radius_[p] = radius[i];
     }
   }
-  /// The moving frame of a build (see the header): the midpoint of the velocity box, at rest if
-  /// that is not finite; its shift starts at zero with the new references.
+  /// The moving frame of a build (see the header): the midpoint of the velocity box, unless the
+  /// fastest particle relative to it is faster than the fastest at rest (velocities spread
+  /// around the origin but not symmetric in the box) or it is not finite: then at rest. Its
+  /// shift starts at zero with the new references.
   void choose_frame(const ParticleStore<T>& store) noexcept {
     const std::size_t n = store.size();
+    const T* v[3] = {store.velocity.x(), store.velocity.y(), store.velocity.z()};
+    std::array<T, 3> middle{};
     for (int a = 0; a < 3; ++a) {
-      const T* v = store.velocity.component(a);
-      T lo = n ? v[0] : T(0), hi = lo;
-      for (std::size_t i = 1; i < n; ++i) lo = std::min(lo, v[i]), hi = std::max(hi, v[i]);
-      const T middle = lo / T(2) + hi / T(2);
-      frame_velocity_[a] = std::isfinite(middle) ? middle : T(0);
+      T lo = n ? v[a][0] : T(0), hi = lo;
+      for (std::size_t i = 1; i < n; ++i) lo = std::min(lo, v[a][i]), hi = std::max(hi, v[a][i]);
+      middle[a] = lo / T(2) + hi / T(2);
       frame_shift_[a] = T(0);
     }
+    T moving = T(0), still = T(0);  // the largest squared speeds in either frame
+    for (std::size_t i = 0; i < n; ++i) {
+      const T dx = v[0][i] - middle[0], dy = v[1][i] - middle[1], dz = v[2][i] - middle[2];
+      moving = std::max(moving, dx * dx + dy * dy + dz * dz);
+      still = std::max(still, v[0][i] * v[0][i] + v[1][i] * v[1][i] + v[2][i] * v[2][i]);
+    }
+    const bool finite = std::isfinite(middle[0] + middle[1] + middle[2]);
+    frame_velocity_ = finite && moving < still ? middle : std::array<T, 3>{};
   }
   /// What every build ends with: the list is current, and its figures.
   void finish_build(const BuildStats& stats) noexcept {
