@@ -424,10 +424,9 @@ TEST_CASE_TEMPLATE("a moving frame: a jet flying together rebuilds rarely, every
         x[a][i] += T(dt) * store.velocity.component(a)[i];
     if (step % 97 == 50) add(1);
     if (step % 89 == 30) store.remove_at(std::size_t(step) % store.size());
-    const bool a = moving.update(store, moving_bound, T(dt)), b = still.update(store, still_bound),
-               c = measured.update(store);
+    moving.update(store, moving_bound, T(dt));
+    const bool b = still.update(store, still_bound), c = measured.update(store);
     REQUIRE(b == c);  // at rest, the bound only spares measurements
-    (void)a;
     // Whether the list was kept, repaired or rebuilt, it is current: every move (in its frame)
     // within skin/2 of the reference.
     stale += moving.needs_rebuild(store) + still.needs_rebuild(store);
@@ -437,11 +436,11 @@ TEST_CASE_TEMPLATE("a moving frame: a jet flying together rebuilds rarely, every
     builds_seen = moving.rebuild_count();
     for (int l = 0; l < 3; ++l) {
       possible[l].assign(lists[l]->pairs().size(), 0);
-      std::size_t last = 0;
+      std::size_t next = 0;  // the smallest index the next visit may have
       bool ascending = true;
       lists[l]->for_each_possible_contact([&](std::size_t k) {
-        ascending = ascending && (named == 0 || k >= last);
-        last = k;
+        ascending = ascending && k >= next;
+        next = k + 1;
         possible[l].at(k) = 1;
         ++named;
       });
@@ -470,7 +469,8 @@ TEST_CASE_TEMPLATE("a moving frame: a jet flying together rebuilds rarely, every
   CHECK(unnamed == 0);
   CHECK(named < candidates);
   CHECK(touching_after_build > 0);
-  CHECK(named_after_build <= touching_after_build + builds_seen);  // (+1 a build: roundings)
+  // (Allowing one more per build: a pair just apart within the roundings' margin.)
+  CHECK(named_after_build <= touching_after_build + builds_seen);
   // The frame moves with the jet, within its spread; the list at rest has none.
   const auto u = moving.frame_velocity();
   CHECK(std::abs(double(u[2]) + 100) < 8);
