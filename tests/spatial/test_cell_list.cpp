@@ -147,6 +147,18 @@ std::size_t check_against_brute_force(const HashedCellList<T>& list, const Parti
   return inside;
 }
 
+/// The index k of pair (i, j), i < j, in the list, or pairs().size() if it is not listed.
+template <class T>
+std::size_t pair_index(const HashedCellList<T>& list, std::uint32_t i, std::uint32_t j) {
+  for (std::size_t k = list.row_offsets()[i]; k < list.row_offsets()[i + 1]; ++k)
+    if (list.pairs().second(k) == j) return k;
+  return list.pairs().size();
+}
+template <class T>
+bool listed(const HashedCellList<T>& list, std::uint32_t i, std::uint32_t j) {
+  return pair_index(list, i, j) < list.pairs().size();
+}
+
 struct CloudCase {
   const char* name;
   std::size_t n;
@@ -352,10 +364,7 @@ TEST_CASE_TEMPLATE("a travel bound skips the measurement, never a rebuild or rep
     for (std::uint32_t j = i + 1; j < store.size(); ++j) {
       if (!(distance(store, i, j) < cutoff(store, i, j, 0.0))) continue;
       ++touching;
-      bool listed = false;
-      for (std::size_t k = told.row_offsets()[i]; k < told.row_offsets()[i + 1]; ++k)
-        listed = listed || told.pairs().second(k) == j;
-      CHECK(listed);
+      CHECK(listed(told, i, j));
     }
   CHECK(touching > 0);
   CHECK(told.rebuild_count() == measured.rebuild_count());
@@ -405,11 +414,6 @@ TEST_CASE_TEMPLATE("a moving frame: a jet flying together rebuilds rarely, every
     return most;
   };
   const double rounding = 16 * std::numeric_limits<T>::epsilon() * 0.05;
-  const auto listed = [](const HashedCellList<T>& list, std::uint32_t i, std::uint32_t j) {
-    for (std::size_t k = list.row_offsets()[i]; k < list.row_offsets()[i + 1]; ++k)
-      if (list.pairs().second(k) == j) return true;
-    return false;
-  };
   std::size_t touching = 0, missing = 0, stale = 0, unnamed = 0, named = 0, candidates = 0;
   // Right after a build, with no move since, only the pairs touching then may touch.
   std::size_t builds_seen = 0, named_after_build = 0, touching_after_build = 0;
@@ -449,10 +453,8 @@ TEST_CASE_TEMPLATE("a moving frame: a jet flying together rebuilds rarely, every
       if (l == 0 && just_built) named_after_build += named - named_before;
     }
     const auto named_by = [&](int l, std::uint32_t i, std::uint32_t j) {
-      const HashedCellList<T>& list = *lists[l];
-      for (std::size_t k = list.row_offsets()[i]; k < list.row_offsets()[i + 1]; ++k)
-        if (list.pairs().second(k) == j) return possible[l][k] != 0;
-      return false;
+      const std::size_t k = pair_index(*lists[l], i, j);
+      return k < possible[l].size() && possible[l][k] != 0;
     };
     for (std::uint32_t i = 0; i < store.size(); ++i)
       for (std::uint32_t j = i + 1; j < store.size(); ++j) {
@@ -567,14 +569,10 @@ TEST_CASE_TEMPLATE("Verlet guarantee: no rebuild below skin/2, every contact sti
   CHECK(list.rebuild_count() == 1);
   const auto contacts_after = contacts();
   std::size_t new_contacts = 0;
-  const auto pairs = list.pairs();
   for (const auto& [i, j] : contacts_after) {
     if (!std::binary_search(contacts_before.begin(), contacts_before.end(), std::pair(i, j)))
       ++new_contacts;
-    bool listed = false;
-    for (std::size_t k = list.row_offsets()[i]; k < list.row_offsets()[i + 1]; ++k)
-      listed = listed || pairs.second(k) == j;
-    CHECK(listed);
+    CHECK(listed(list, i, j));
   }
   CHECK(new_contacts > 0);  // the moves made contacts that did not exist at the build
 

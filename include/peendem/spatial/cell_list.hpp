@@ -43,7 +43,8 @@
 // Moving frame: `update(store, travel, elapsed)` says also that `elapsed` seconds passed since
 // the previous update. The list then measures the displacements in a frame moving at
 // frame_velocity(), the midpoint of the particles' velocity box at the last build (a jet, a
-// chute flow: the particles move together), and `travel` bounds the moves in that frame. Any
+// chute flow: the particles move together; at rest instead when the fastest particle would be
+// faster relative to the midpoint than at rest), and `travel` bounds the moves in that frame. Any
 // common offset U keeps the Verlet argument, |x_i - x_j| >= |ref_i - ref_j| - |x_i - ref_i - U|
 // - |x_j - ref_j - U|, so the criterion is |x_i - ref_i - U| <= skin/2 with U = frame_velocity
 // times the time since the build (summed; its roundings, 4 eps of |U| per update, go into the
