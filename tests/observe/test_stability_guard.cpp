@@ -207,6 +207,45 @@ TEST_CASE("finite_state's one-pass test: any NaN or infinity in any of the array
   }
 }
 
+namespace {
+/// What FiniteStateGuard reads of a scene, with a ledger set by hand and no shots.
+struct LedgerScene {
+  ParticleStore<double> store;
+  EnergyLedger<double> ledger;
+  [[nodiscard]] const ParticleStore<double>& particles() const { return store; }
+  [[nodiscard]] const EnergyLedger<double>& energy() const { return ledger; }
+  [[nodiscard]] std::uint64_t steps() const { return 7; }
+  [[nodiscard]] double time() const { return 1.5e-6; }
+};
+}  // namespace
+
+TEST_CASE("finite_state: a non-finite energy ledger stops the run; finite sums that overflow do not") {
+  const FiniteStateGuard<double> guard;
+  LedgerScene scene;
+  CHECK(guard_message([&] { guard.on_step(scene); }).empty());
+  // Every sum finite, their total beyond the largest double (it is tested first): no stop.
+  constexpr double big = std::numeric_limits<double>::max();
+  scene.ledger = {big, -big, big, big, -big};
+  CHECK(guard_message([&] { guard.on_step(scene); }).empty());
+  double EnergyLedger<double>::*const sums[] = {
+      &EnergyLedger<double>::emitted, &EnergyLedger<double>::removed,
+      &EnergyLedger<double>::gravity_work, &EnergyLedger<double>::shot_target_work,
+      &EnergyLedger<double>::shot_shot_work};
+  const char* names[] = {"emitted", "removed", "gravity_work", "shot_target_work",
+                         "shot_shot_work"};
+  for (std::size_t k = 0; k < 5; ++k)
+    for (const double bad : {std::numeric_limits<double>::quiet_NaN(),
+                             std::numeric_limits<double>::infinity()}) {
+      scene.ledger = {1.0, 0.5, 0.0, -0.25, -0.125};
+      scene.ledger.*sums[k] = bad;
+      const std::string m = guard_message([&] { guard.on_step(scene); });
+      CAPTURE(m);
+      CHECK(contains(m, "'finite_state': shot unknown (removed from the scene), step 7,"));
+      CHECK(contains(m, std::string("energy ledger ") + names[k] + " = "));
+      CHECK(contains(m, "is not finite"));
+    }
+}
+
 TEST_CASE("tunnelling: a step far too long for the speed; overlap: the contact it overruns") {
   const double v = 100, dt = 2e-6;  // |v| dt = 0.2 mm = 0.69 R per step
   const auto make = [&](const V3& start, auto guard) {

@@ -42,6 +42,7 @@
 // for some shot, which can differ from it at the last rounding).
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -167,6 +168,11 @@ private:
   template <class Sim>
   static void check_ledger(const Sim& sim) {
     const auto& l = sim.energy();
+    // A finite sum has finite terms (only an overflow of finite ones makes it not finite):
+    // one test for the usual case, the terms one by one otherwise.
+    if (std::isfinite(double(l.emitted) + double(l.removed) + double(l.gravity_work) +
+                      double(l.shot_target_work) + double(l.shot_shot_work)))
+      return;
     const std::pair<const char*, double> sums[] = {{"emitted", double(l.emitted)},
                                                    {"removed", double(l.removed)},
                                                    {"gravity_work", double(l.gravity_work)},
@@ -202,9 +208,20 @@ public:
   template <class Sim>
   void on_step(const Sim& sim) const {
     const auto& s = sim.particles();
+    const T dt = sim.settings().time_step;
+    // |v| dt <= f r  <=>  |v|^2 <= (f / dt)^2 r^2, here with a relative 1e-9 (16 eps for float)
+    // to spare for the roundings (a NaN fails it too); the exact test (check_step: a square
+    // root, a division) decides only where this one fails.
+    const T scale = max_step_fraction_ / dt, scale2 =
+        scale * scale * (T(1) - std::max(T(1e-9), T(16) * std::numeric_limits<T>::epsilon()));
+    const T *vx = s.velocity.x(), *vy = s.velocity.y(), *vz = s.velocity.z(), *r = s.radius();
+    const auto clearly_slow = [&](std::size_t i) {
+      return vx[i] * vx[i] + vy[i] * vy[i] + vz[i] * vz[i] <= scale2 * r[i] * r[i];
+    };
     if constexpr (requires { sim.shots_to_check(); })
       if (const auto* listed = sim.shots_to_check()) {
-        for (const std::uint32_t i : *listed) check_step(sim, i);
+        for (const std::uint32_t i : *listed)
+          if (!clearly_slow(i)) check_step(sim, i);
         if (check_behind_target_)
           std::visit(
               [&](const auto& wall) {
@@ -214,13 +231,8 @@ public:
         return;
       }
     const std::size_t n = s.size();
-    const T dt = sim.settings().time_step;
-    // |v| dt <= f r  <=>  |v|^2 <= (f / dt)^2 r^2; NaN fails the test too.
-    const T scale = max_step_fraction_ / dt, scale2 = scale * scale;
-    const T *vx = s.velocity.x(), *vy = s.velocity.y(), *vz = s.velocity.z(), *r = s.radius();
     unsigned fast = 0;
-    for (std::size_t i = 0; i < n; ++i)
-      fast |= unsigned(!(vx[i] * vx[i] + vy[i] * vy[i] + vz[i] * vz[i] <= scale2 * r[i] * r[i]));
+    for (std::size_t i = 0; i < n; ++i) fast |= unsigned(!clearly_slow(i));
     if (fast)
       for (std::size_t i = 0; i < n; ++i) check_step(sim, i);
     if (check_behind_target_)

@@ -707,14 +707,18 @@ private:
     note_speed(store_.size() - 1);
     if (!quiet) return;
     wake_.push_back(0);
+    if (wake_block_min_.size() < wake_blocks(wake_.size())) wake_block_min_.push_back(0);
+    else wake_block_min_[(wake_.size() - 1) / wake_block] = 0;
     quiet_stamp_ = store_.changes();
   }
   void remove_from_store(std::size_t i) {
     const bool quiet = quiet_stamp_ == store_.changes();
     store_.remove_at(i);
     if (!quiet) return;
-    wake_[i] = wake_.back();
-    wake_.pop_back();
+    const double moved = wake_.back();
+    wake_.pop_back();  // (the last block's minimum may be its wake: low, which costs a look)
+    if (i < wake_.size()) set_wake(std::uint32_t(i), moved);
+    wake_block_min_.resize(wake_blocks(wake_.size()));
     quiet_stamp_ = store_.changes();
   }
 
@@ -834,7 +838,7 @@ private:
     }
     // A pushed shot's velocity changes in the kicks: its quiet steps are over.
     if (quiet_stamp_ == store_.changes())
-      for (const std::uint32_t i : forced_) wake_[i] = 0;
+      for (const std::uint32_t i : forced_) set_wake(i, 0);
   }
 
   /// Analytic walls. A branch-free pass over the particle arrays (list_near_wall) lists the
@@ -948,7 +952,7 @@ private:
           const bool near = flag[i] != T(0);
           out[count] = i;
           count += near;
-          wake_[i] = now + 1 + (near ? 0 : quiet_steps(wall, i));
+          set_wake(i, now + 1 + (near ? 0 : quiet_steps(wall, i)));
         }
         return count;
       }
@@ -963,6 +967,9 @@ private:
         wake_.resize(n);
         for (std::size_t j = 0; j < n; ++j)
           wake_[j] = now + 1 + (flag[j] != T(0) ? 0 : quiet_steps(wall, j));
+        wake_block_min_.assign(wake_blocks(n), std::numeric_limits<double>::infinity());
+        for (std::size_t j = 0; j < n; ++j)
+          wake_block_min_[j / wake_block] = std::min(wake_block_min_[j / wake_block], wake_[j]);
         quiet_stamp_ = store_.changes();
         due_step_ = no_forced_list;  // this step's due(), if any, is from before a change
       }
@@ -1035,31 +1042,44 @@ private:
   }
 
   /// Lists in due(), ascending, the shots whose quiet steps are over, when the wakes are valid
-  /// (the particle set unchanged since they were set); groups of shots none of which is due
-  /// are skipped at once. Always inlined: called out of line (as GCC 12 decides in some builds
-  /// of the scene) it took ~60 % more instructions (callgrind, 182e6 against ~114e6).
-  [[gnu::always_inline]] void find_due() {
+  /// (the particle set unchanged since they were set). The shots come in blocks of
+  /// wake_block, each with a lower bound on its wakes (wake_block_min_, lowered by every write:
+  /// set_wake): only the blocks whose bound is due are read, and a read block's bound becomes
+  /// its least wake. In the paper's jet about 2 of 150 shots are due at a step; reading every
+  /// wake cost ~310 instructions a step, the blocks ~295 (callgrind, 3000 shots, 90 deg; a
+  /// block read holds a due shot now or did at the step before). Setting the bounds after
+  /// list_near_wall's new wakes instead cost more than it saved.
+  void find_due() {
     if (quiet_stamp_ != store_.changes()) return;
-    const std::size_t n = store_.size();
+    const std::size_t n = store_.size(), blocks = wake_blocks(n);
     const double now = double(steps_);
-    using B = xsimd::batch<double>;
-    if (due_.size() < n + B::size) due_.resize(n + B::size);  // room for the writes below
+    if (due_.size() < n + wake_block) due_.resize(n + wake_block);  // room for the writes below
     std::uint32_t* out = due_.data();
-    std::size_t count = 0, i = 0;
-    for (; i + B::size <= n; i += B::size) {
-      if (!xsimd::any(B::load_unaligned(wake_.data() + i) <= B(now))) continue;
-      for (std::size_t k = i; k < i + B::size; ++k) {
+    double* bound = wake_block_min_.data();
+    const double* wake = wake_.data();
+    std::size_t count = 0;
+    for (std::size_t b = 0; b < blocks; ++b) {
+      if (!(bound[b] <= now)) continue;
+      const std::size_t begin = b * wake_block, end = std::min(n, begin + wake_block);
+      double least = std::numeric_limits<double>::infinity();
+      for (std::size_t k = begin; k < end; ++k) {
         out[count] = std::uint32_t(k);
-        count += wake_[k] <= now;
+        count += wake[k] <= now;
+        least = std::min(least, wake[k]);
       }
-    }
-    for (; i < n; ++i) {
-      out[count] = std::uint32_t(i);
-      count += wake_[i] <= now;
+      bound[b] = least;
     }
     due_count_ = count;
     due_step_ = steps_;
   }
+  /// Sets shot i's wake and lowers its block's bound to it.
+  void set_wake(std::uint32_t i, double wake) {
+    wake_[i] = wake;
+    double& bound = wake_block_min_[i / wake_block];
+    bound = std::min(bound, wake);
+  }
+  static constexpr std::size_t wake_block = 8;
+  static constexpr std::size_t wake_blocks(std::size_t n) { return (n + wake_block - 1) / wake_block; }
 
   /// shots_to_check(): the due shots (ascending) and the ones this step's contacts pushed
   /// (each once, in the order met), merged.
@@ -1698,7 +1718,7 @@ private:
         b.velocity += t * settings_.gravity;
         released_.push_back(id);
       }
-      if (quiet_stamp_ == store_.changes()) wake_[i] = 0;  // moved by its trajectory
+      if (quiet_stamp_ == store_.changes()) set_wake(i, 0);  // moved by its trajectory
       const T before = store_.kinetic_energy(i);
       note_jump(Vector3(b.position - store_.position[i]));
       store_.position.set(i, b.position);
@@ -1928,7 +1948,7 @@ private:
   // Quiet shots (list_near_wall): the step at which each must be tested again, valid while
   // the particle store's changes() equals quiet_stamp_; this step's due shots (found at step
   // due_step_) and shots_to_check()'s list (checked_step_).
-  std::vector<double> wake_;
+  std::vector<double> wake_, wake_block_min_;
   std::vector<std::uint32_t> due_, checked_, pushed_;
   std::size_t due_count_ = 0;
   std::uint64_t quiet_stamp_ = no_forced_list;
