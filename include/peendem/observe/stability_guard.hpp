@@ -212,8 +212,8 @@ public:
     // |v| dt <= f r  <=>  |v|^2 <= (f / dt)^2 r^2, here with a relative 1e-9 (16 eps for float)
     // to spare for the roundings (a NaN fails it too); the exact test (check_step: a square
     // root, a division) decides only where this one fails.
-    const T scale = max_step_fraction_ / dt, scale2 =
-        scale * scale * (T(1) - std::max(T(1e-9), T(16) * std::numeric_limits<T>::epsilon()));
+    const T spare = std::max(T(1e-9), T(16) * std::numeric_limits<T>::epsilon());
+    const T scale = max_step_fraction_ / dt, scale2 = scale * scale * (T(1) - spare);
     const T *vx = s.velocity.x(), *vy = s.velocity.y(), *vz = s.velocity.z(), *r = s.radius();
     const auto clearly_slow = [&](std::size_t i) {
       return vx[i] * vx[i] + vy[i] * vy[i] + vz[i] * vz[i] <= scale2 * r[i] * r[i];
