@@ -1045,10 +1045,11 @@ private:
   /// (the particle set unchanged since they were set). The shots come in blocks of
   /// wake_block, each with a lower bound on its wakes (wake_block_min_, lowered by every write:
   /// set_wake): only the blocks whose bound is due are read, and a read block's bound becomes
-  /// its least wake. In the paper's jet about 2 of 150 shots are due at a step; reading every
-  /// wake cost ~310 instructions a step, the blocks ~295 (callgrind, 3000 shots, 90 deg; a
-  /// block read holds a due shot now or did at the step before). Setting the bounds after
-  /// list_near_wall's new wakes instead cost more than it saved.
+  /// its least wake. In the paper's jet 1.4 of ~147 shots are due at a step on average and 1.9
+  /// blocks are read (3000 shots, 90 deg; a block read holds a due shot now or did at the
+  /// step before); reading every wake cost ~310 instructions a step, the blocks ~295
+  /// (callgrind). Setting the bounds after list_near_wall's new wakes instead, or testing
+  /// four bounds at a time, gained nothing.
   void find_due() {
     if (quiet_stamp_ != store_.changes()) return;
     const std::size_t n = store_.size(), blocks = wake_blocks(n);
