@@ -219,7 +219,7 @@ struct LedgerScene {
 };
 }  // namespace
 
-TEST_CASE("finite_state: a non-finite energy ledger stops the run; finite sums that overflow do not") {
+TEST_CASE("finite_state: a non-finite ledger term stops the run; an overflowing total does not") {
   const FiniteStateGuard<double> guard;
   LedgerScene scene;
   CHECK(guard_message([&] { guard.on_step(scene); }).empty());

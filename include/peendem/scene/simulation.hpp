@@ -1080,7 +1080,9 @@ private:
     bound = std::min(bound, wake);
   }
   static constexpr std::size_t wake_block = 8;
-  static constexpr std::size_t wake_blocks(std::size_t n) { return (n + wake_block - 1) / wake_block; }
+  static constexpr std::size_t wake_blocks(std::size_t n) {
+    return (n + wake_block - 1) / wake_block;
+  }
 
   /// shots_to_check(): the due shots (ascending) and the ones this step's contacts pushed
   /// (each once, in the order met), merged.
