@@ -707,8 +707,8 @@ private:
     note_speed(store_.size() - 1);
     if (!quiet) return;
     wake_.push_back(0);
-    if (wake_block_min_.size() < wake_blocks(wake_.size())) wake_block_min_.push_back(0);
-    else wake_block_min_[(wake_.size() - 1) / wake_block] = 0;
+    wake_block_min_.resize(wake_blocks(wake_.size()), std::numeric_limits<double>::infinity());
+    set_wake(std::uint32_t(wake_.size() - 1), 0);
     quiet_stamp_ = store_.changes();
   }
   void remove_from_store(std::size_t i) {
@@ -965,11 +965,9 @@ private:
       // fine-stepped shots are mostly near, and tracking them costs more than it saves.)
       if (!has_gravity_ && !settings_.multi_rate.enabled()) {
         wake_.resize(n);
-        for (std::size_t j = 0; j < n; ++j)
-          wake_[j] = now + 1 + (flag[j] != T(0) ? 0 : quiet_steps(wall, j));
         wake_block_min_.assign(wake_blocks(n), std::numeric_limits<double>::infinity());
         for (std::size_t j = 0; j < n; ++j)
-          wake_block_min_[j / wake_block] = std::min(wake_block_min_[j / wake_block], wake_[j]);
+          set_wake(std::uint32_t(j), now + 1 + (flag[j] != T(0) ? 0 : quiet_steps(wall, j)));
         quiet_stamp_ = store_.changes();
         due_step_ = no_forced_list;  // this step's due(), if any, is from before a change
       }
