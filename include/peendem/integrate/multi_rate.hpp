@@ -36,6 +36,7 @@
 #include <string>
 
 #include "peendem/core/error.hpp"
+#include "peendem/core/lanes.hpp"
 
 namespace peendem {
 
@@ -101,6 +102,22 @@ template <class T>
   const T discriminant = b * b - dv.squaredNorm() * c;
   if (discriminant < T(0)) return std::numeric_limits<T>::infinity();  // passing by
   return c / (-b + std::sqrt(discriminant));
+}
+
+/// When two bodies on the linear relative path d + t w (t >= 0) first come within `reach` of
+/// each other (s): 0 if they are within it now (or the input is NaN), infinity if they never
+/// are. One formula for T (S = T) and for xsimd batches of T.
+template <class T, class S = T>
+[[nodiscard]] S first_within(S dx, S dy, S dz, S wx, S wy, S wz, S reach) noexcept {
+  using std::sqrt;
+  const S c = dx * dx + dy * dy + dz * dz - reach * reach;
+  const S b = dx * wx + dy * wy + dz * wz;  // < 0: closing
+  const S discriminant = b * b - (wx * wx + wy * wy + wz * wz) * c;
+  // The lesser root of |w|^2 t^2 + 2 b t + c, in the form that does not cancel.
+  const S root = c / (sqrt(select(discriminant > S(T(0)), discriminant, S(T(0)))) - b);
+  const S never = S(std::numeric_limits<T>::infinity());
+  return select(c > S(T(0)),
+                select((b < S(T(0))) & (discriminant >= S(T(0))), root, never), S(T(0)));
 }
 
 /// Exact free flight over h under constant acceleration g; returns the kinetic-energy change

@@ -361,6 +361,9 @@ public:
       forced_stamp_ = no_forced_list;
       quiet_stamp_ = no_forced_list;
       forget_speed_bound();
+      // The free shots' certificates are not saved: every one is due at the next macro step.
+      if constexpr (has_shot_shot)
+        free_wake_.assign(ballistic_.size(), -std::numeric_limits<T>::infinity());
     }
   }
 
@@ -692,7 +695,7 @@ private:
       resolved_.erase(s.id(i));  // (a shot on a resolved contact is at the target; none flies)
       // An open contact of this shot ends at this step's evaluation.
       if (&s == &store_) remove_from_store(i);
-      else s.remove_at(i);
+      else remove_from_ballistic(i);
       x = s.position.x(), y = s.position.y(), z = s.position.z();
     }
     return true;
@@ -720,6 +723,15 @@ private:
     if (i < wake_.size()) set_wake(std::uint32_t(i), moved);
     wake_block_min_.resize(wake_blocks(wake_.size()));
     quiet_stamp_ = store_.changes();
+  }
+
+  /// The ballistic store's remove_at, with the free shots' certificates moved as the shots are.
+  void remove_from_ballistic(std::size_t i) {
+    ballistic_.remove_at(i);
+    if constexpr (has_shot_shot) {
+      free_wake_[i] = free_wake_.back();
+      free_wake_.pop_back();
+    }
   }
 
   void note_overlap(T fraction, id_type id) noexcept {
@@ -1422,7 +1434,7 @@ private:
           }
         },
         settings_.target);
-    if constexpr (has_shot_shot) activate_close_pairs(n, h);
+    if constexpr (has_shot_shot) activate_close_pairs(na, n, h);
     // Moves: free shots out of the particle store, active ones into it.
     std::vector<ParticleInit<T>>& moving = moving_;
     moving_ids_.clear();
@@ -1431,11 +1443,12 @@ private:
       if (active_[u]) {
         moving.push_back(ballistic_.init_of(u - na));
         moving_ids_.push_back(ballistic_.id(u - na));
-        ballistic_.remove_at(u - na);
+        remove_from_ballistic(u - na);
       }
     for (std::size_t i = na; i-- > 0;)
       if (!active_[i]) {
         ballistic_.add(store_.init_of(i), store_.id(i));
+        if constexpr (has_shot_shot) free_wake_.push_back(freed_wake_[i]);
         remove_from_store(i);
       }
     for (std::size_t k = 0; k < moving.size(); ++k) {
@@ -1454,128 +1467,156 @@ private:
   }
 
   /// Marks both shots of every pair that could touch within the macro step, closed over
-  /// chains. Candidates: pairs within every shot's widest bound (cap_reach_), from a sweep
-  /// along the axis the shots spread most; then the exact rule with the bound each shot has.
-  /// Reads flight_ (sort_active).
-  void activate_close_pairs(std::size_t n, T h) {
+  /// chains: the least set that holds sort_active's marks and is closed under two rules (so the
+  /// order in which pairs are met does not change it):
+  ///   one shot active: their gap is within the active one's widest bound (cap_reach_) plus
+  ///     the other's own bound;
+  ///   both free: their relative motion is exactly linear (gravity cancels), and its path
+  ///     closes the gap within h, margins taken off.
+  /// The first rule is tested from every active shot, the second only from the shots that
+  /// were active in the last macro step and from the free shots whose certificate is due
+  /// (free_wake_, at most the time of that pair's touch by the second rule, for every other
+  /// free shot, as long as both fly free; set by a scan of the free shots whenever a shot turns
+  /// free or its certificate comes due). Free shots ahead of and behind each other in a jet fly
+  /// side by side: few certificates come due. The candidates of a shot's tests are the shots
+  /// within both widest bounds, from a scan of all in xsimd batches. Reads flight_
+  /// (sort_active); sets the certificates of the ballistic store's shots, and of those about
+  /// to join it in freed_wake_.
+  void activate_close_pairs(std::size_t na, std::size_t n, T h) {
+    constexpr T infinity = std::numeric_limits<T>::infinity();
+    freed_wake_.assign(na, infinity);
     if (n < 2) return;
     const T* radius = flight_.radius.data();
-    Vector3 sum = Vector3::Zero(), sum2 = Vector3::Zero();
-    for (std::size_t u = 0; u < n; ++u) {
-      const Vector3 p = flight_.position(u);
-      sum += p;
-      sum2 += p.cwiseAbs2();
-    }
-    // Slabs across the axis of largest variance (a jet's own axis), a quarter of twice the
-    // widest reach thick, filled by counting sort; each shot is tested against the later ones
-    // in its slab and those in the next four, in xsimd batches (thinner slabs, fewer shots
-    // tested in vain: 1.125 twice-reaches on average instead of 1.5 for one slab).
-    const Vector3 variance = sum2 - sum.cwiseAbs2() / T(n);
-    int axis = 0;
-    variance.maxCoeff(&axis);
-    const T* along = flight_.x[axis].data();
-    T widest = T(0);
-    T lo = std::numeric_limits<T>::infinity(), hi = -lo;
-    for (std::size_t u = 0; u < n; ++u) {
-      widest = std::max(widest, radius[u] + cap_reach_[u]);
-      lo = std::min(lo, along[u]), hi = std::max(hi, along[u]);
-    }
-    // A pair the prefilter keeps is at most 2 * widest * prefilter_slack apart along the axis;
-    // slabs 64 eps thicker than a quarter of that put it at most four slabs apart however the
-    // products round. No more than ~8 slabs per shot (thicker slabs only add candidates).
-    constexpr std::uint32_t reach_slabs = 4;
-    constexpr T prefilter_slack = T(1.0001);  // the prefilter's reach over the exact test's
-    const T eps = std::numeric_limits<T>::epsilon();
-    T width = T(2) * widest * prefilter_slack * (T(1) + T(64) * eps) / T(reach_slabs);
-    const T max_slabs = T(8 * n + 64);
-    if ((hi - lo) / width + T(1) > max_slabs)
-      width = std::max(width, (hi - lo) / (max_slabs - T(1)));
-    const T inverse_width = T(1) / width;
-    const T top = (hi - lo) * inverse_width;  // (NaN if a position or a reach is not finite)
-    const std::uint32_t slabs = top < max_slabs - T(1) ? std::uint32_t(top) + 1
-                                                       : std::uint32_t(max_slabs);
-    cell_of_.resize(n);
-    for (std::size_t u = 0; u < n; ++u) {
-      const T t = (along[u] - lo) * inverse_width;  // (a NaN goes to slab 0)
-      cell_of_[u] = t >= T(1) ? (t < T(slabs - 1) ? std::uint32_t(t) : slabs - 1) : 0;
-    }
-    // Counting sort: counts, their running sums (the end of each slab), then the shots placed
-    // from the last one down, which leaves each slab's start and its shots in ascending order.
-    cell_start_.assign(std::size_t(slabs) + 1, 0);
-    for (std::size_t u = 0; u < n; ++u) ++cell_start_[cell_of_[u]];
-    for (std::size_t k = 1; k < slabs; ++k) cell_start_[k] += cell_start_[k - 1];
-    cell_start_[slabs] = std::uint32_t(n);
-    cell_members_.resize(n);
-    for (std::size_t u = n; u-- > 0;) cell_members_[--cell_start_[cell_of_[u]]] = std::uint32_t(u);
-    // The shots in slab order, as plain arrays: the scan below reads them in batches.
-    for (auto& c : sorted_) c.resize(n);
-    for (std::size_t x = 0; x < n; ++x) {
-      const std::uint32_t u = cell_members_[x];
-      for (int c = 0; c < 3; ++c) sorted_[c][x] = flight_.x[c][u];
-      sorted_[3][x] = radius[u] + cap_reach_[u];
-    }
-    close_pairs_.clear();
-    // The exact test of a pair that passed the prefilter (as rounded, with slack, so no pair
-    // the exact test keeps is lost).
-    const auto test = [&](std::uint32_t u, std::uint32_t w) {
-      const Vector3 dx = flight_.position(u) - flight_.position(w);
-      if (std::abs(dx[axis]) > radius[u] + radius[w] + cap_reach_[u] + cap_reach_[w]) return;
-      const T gap = dx.norm() - radius[u] - radius[w];
-      if (gap > cap_reach_[u] + cap_reach_[w]) return;
-      // Both free: their relative motion is exactly linear (gravity cancels), so the gap
-      // they can close is the approach along the relative path within h.
-      const Vector3 dv = flight_.velocity(u) - flight_.velocity(w);
-      const T margin = own_reach_[u] - speed_[u] * h + own_reach_[w] - speed_[w] * h;
-      close_pairs_.push_back(
-          {gap, closest_approach(dx, dv, h) - radius[u] - radius[w] - margin, u, w});
-    };
-    // The distance prefilter, without a branch per pair: every pair of a batch that has one
-    // within reach is written as x << 32 | y, and kept by advancing the count when it passes
-    // (most batches have none); the exact tests follow, in the order found.
-    const T *sx = sorted_[0].data(), *sy = sorted_[1].data(), *sz = sorted_[2].data(),
-            *sr = sorted_[3].data();
-    std::size_t found = 0;
-    for (std::uint32_t x = 0; x < n; ++x) {
-      const std::uint32_t k = cell_of_[cell_members_[x]];
-      const std::uint32_t end = cell_start_[std::min(k + 1 + reach_slabs, slabs)];
-      if (scan_found_.size() < found + (end - x))  // room for every pair x can write
-        scan_found_.resize(std::max(2 * scan_found_.size(), found + (end - x) + 256));
-      std::uint64_t* out = scan_found_.data();
-      std::size_t count = found;  // a local: `out` could alias a size_t in memory
-      const T xp = sx[x], yp = sy[x], zp = sz[x], rp = sr[x];
-      // x against y .. y + lanes of S (a batch, or T).
-      const auto within = [&]<class S>(std::uint32_t y) {
-        const auto load = [y](const T* a) {
-          if constexpr (std::is_same_v<S, T>) return a[y];
-          else return S::load_unaligned(a + y);
+    const T *x = flight_.x[0].data(), *y = flight_.x[1].data(), *z = flight_.x[2].data();
+    const T* cap = cap_reach_.data();
+    const T* own = own_reach_.data();
+    widest_.resize(n);
+    for (std::size_t u = 0; u < n; ++u) widest_[u] = radius[u] + cap[u];
+    // The shots within both widest bounds of u, u itself among them (as rounded, with slack,
+    // so that no pair the rules below keep is lost).
+    constexpr T prefilter_slack = T(1.0001);
+    if (candidates_of_.size() < n + 8) candidates_of_.resize(n + 8);
+    const auto candidates = [&](std::uint32_t u) {
+      const T xp = x[u], yp = y[u], zp = z[u], wp = widest_[u];
+      const T* wide = widest_.data();
+      const auto within = [&]<class S>(std::uint32_t w) {
+        const auto load = [w](const T* a) {
+          if constexpr (std::is_same_v<S, T>) return a[w];
+          else return S::load_unaligned(a + w);
         };
-        const S reach = (S(rp) + load(sr)) * prefilter_slack;
-        const S dx = S(xp) - load(sx), dy = S(yp) - load(sy), dz = S(zp) - load(sz);
+        const S reach = (S(wp) + load(wide)) * prefilter_slack;
+        const S dx = S(xp) - load(x), dy = S(yp) - load(y), dz = S(zp) - load(z);
         return !(dx * dx + dy * dy + dz * dz > reach * reach);
       };
-      const auto keep = [&](std::uint32_t y, bool near) {
-        out[count] = std::uint64_t(x) << 32 | y;
-        count += near;
-      };
-      detail::scan_in_batches<T>(x + 1, end, within, keep);
-      found = count;
+      std::uint32_t* out = candidates_of_.data();
+      std::size_t count = 0;
+      detail::scan_in_batches<T>(std::uint32_t(0), std::uint32_t(n), within,
+                                 [&](std::uint32_t w, bool near) {
+                                   out[count] = w;
+                                   count += near;
+                                 });
+      return std::span<const std::uint32_t>(out, count);
+    };
+    const auto gap_of = [&](std::uint32_t u, std::uint32_t w) {
+      return (flight_.position(u) - flight_.position(w)).norm() - radius[u] - radius[w];
+    };
+    const auto free_touch = [&](std::uint32_t u, std::uint32_t w) {
+      const Vector3 dx = flight_.position(u) - flight_.position(w);
+      if (dx.norm() - radius[u] - radius[w] > cap[u] + cap[w]) return false;
+      const Vector3 dv = flight_.velocity(u) - flight_.velocity(w);
+      const T margin = own[u] - speed_[u] * h + own[w] - speed_[w] * h;
+      return !(closest_approach(dx, dv, h) - radius[u] - radius[w] - margin > T(0));
+    };
+    const auto activate = [&](std::uint32_t u) {
+      active_[u] = 1;
+      newly_active_.push_back(u);
+    };
+    // The shots active so far, then the ones to test by the second rule (branch-free passes).
+    newly_active_.resize(n);
+    std::size_t count = 0;
+    for (std::uint32_t u = 0; u < n; ++u) {
+      newly_active_[count] = u;
+      count += active_[u];
     }
-    for (std::size_t k = 0; k < found; ++k)
-      test(cell_members_[scan_found_[k] >> 32], cell_members_[std::uint32_t(scan_found_[k])]);
-    for (bool changed = true; changed;) {
-      changed = false;
-      for (const ClosePair& p : close_pairs_) {
-        if (active_[p.u] && active_[p.w]) continue;
-        const bool touch = active_[p.u] || active_[p.w]
-                               ? !(p.gap > (active_[p.u] ? cap_reach_[p.u] : own_reach_[p.u]) +
-                                               (active_[p.w] ? cap_reach_[p.w] : own_reach_[p.w]))
-                               : !(p.free_gap > T(0));
-        if (touch) {
-          active_[p.u] = active_[p.w] = 1;
-          changed = true;
-        }
+    newly_active_.resize(count);
+    const T due_by = time_ + h * (T(1) + T(1e-9));
+    to_scan_.resize(n);
+    for (std::uint32_t u = 0; u < na; ++u) to_scan_[u] = u;
+    count = na;
+    for (std::uint32_t u = std::uint32_t(na); u < n; ++u) {
+      to_scan_[count] = u;
+      count += !(free_wake_[u - na] > due_by);
+    }
+    to_scan_.resize(count);
+    // The second rule. A pair one of whose shots is active by now is left to the first.
+    for (const std::uint32_t u : to_scan_) {
+      if (active_[u]) continue;
+      for (const std::uint32_t w : candidates(u)) {
+        if (w == u || active_[w] || !free_touch(u, w)) continue;
+        activate(u);
+        activate(w);
+        break;
       }
     }
+    // The first rule, from every active shot, the ones it marks included.
+    for (std::size_t k = 0; k < newly_active_.size(); ++k) {
+      const std::uint32_t a = newly_active_[k];
+      for (const std::uint32_t w : candidates(a))
+        if (!active_[w] && !(gap_of(a, w) > cap[a] + own[w])) activate(w);
+    }
+    // Certificates of the scanned shots that fly free from now.
+    free_flag_.resize(n);
+    margin_part_.resize(n);
+    for (std::size_t u = 0; u < n; ++u) {
+      free_flag_[u] = T(1 - active_[u]);
+      margin_part_[u] = radius[u] + own[u] - speed_[u] * h;
+    }
+    for (const std::uint32_t u : to_scan_) {
+      if (active_[u]) continue;
+      const T wake = time_ + free_touch_time(u, n);
+      if (u < na) freed_wake_[u] = wake;
+      else free_wake_[u - na] = wake;
+    }
+  }
+
+  /// The least time from now at which free shot u's linear path relative to another free
+  /// shot comes within their reach by the second rule of activate_close_pairs, widened by a
+  /// relative 1e-6 (far beyond the roundings of the positions the ballistic steps give and of
+  /// the rule's own arithmetic); infinity if it never does.
+  T free_touch_time(std::uint32_t u, std::size_t n) const {
+    const T *x = flight_.x[0].data(), *y = flight_.x[1].data(), *z = flight_.x[2].data();
+    const T *vx = flight_.v[0].data(), *vy = flight_.v[1].data(), *vz = flight_.v[2].data();
+    const T *part = margin_part_.data(), *free = free_flag_.data();
+    const T xp = x[u], yp = y[u], zp = z[u], wxp = vx[u], wyp = vy[u], wzp = vz[u];
+    const T pp = part[u];
+    constexpr T widening = T(1) + T(1e-6);
+    const auto time_of = [&]<class S>(std::size_t w) {
+      const auto load = [w](const T* a) {
+        if constexpr (std::is_same_v<S, T>) return a[w];
+        else return S::load_unaligned(a + w);
+      };
+      const S t = first_within<T, S>(S(xp) - load(x), S(yp) - load(y), S(zp) - load(z),
+                                     S(wxp) - load(vx), S(wyp) - load(vy), S(wzp) - load(vz),
+                                     (S(pp) + load(part)) * widening);
+      return select(load(free) > S(T(0)), t, S(std::numeric_limits<T>::infinity()));
+    };
+    using B = xsimd::batch<T>;
+    T least = std::numeric_limits<T>::infinity();
+    // [0, u) and (u, n): a shot is within reach of itself.
+    for (const auto& [begin, end] : {std::pair{std::size_t(0), std::size_t(u)},
+                                    std::pair{std::size_t(u) + 1, n}}) {
+      std::size_t w = begin;
+      if (end - begin >= B::size) {
+        B batch_least(std::numeric_limits<T>::infinity());
+        for (; w + B::size <= end; w += B::size)
+          batch_least = xsimd::min(batch_least, time_of.template operator()<B>(w));
+        alignas(64) T lanes[B::size];
+        batch_least.store_aligned(lanes);
+        for (const T t : lanes) least = std::min(least, t);
+      }
+      for (; w < end; ++w) least = std::min(least, time_of.template operator()<T>(w));
+    }
+    return least;
   }
 
   /// The bound of active shots assumed no shot outruns v_cap within the macro step.
@@ -1656,12 +1697,6 @@ private:
     [[nodiscard]] Vector3 position(std::size_t u) const { return {x[0][u], x[1][u], x[2][u]}; }
     [[nodiscard]] Vector3 velocity(std::size_t u) const { return {v[0][u], v[1][u], v[2][u]}; }
   };
-  struct ClosePair {
-    T gap;       ///< now
-    T free_gap;  ///< smallest within the macro step if both fly free (margins taken off)
-    std::uint32_t u, w;
-  };
-
   /// Smallest |dx + t dv| over t in [0, h].
   static T closest_approach(const Vector3& dx, const Vector3& dv, T h) noexcept {
     const T dv2 = dv.squaredNorm();
@@ -1937,9 +1972,12 @@ private:
   std::vector<T> speed_, own_reach_, cap_reach_;
   std::vector<unsigned char> active_;
   FlightArrays flight_;  ///< sort_active's copy of the shots in flight
-  std::vector<std::uint32_t> cell_start_, cell_of_, cell_members_;
-  std::vector<ClosePair> close_pairs_;
-  std::vector<std::uint64_t> scan_found_;  ///< activate_close_pairs' prefiltered pairs
+  // activate_close_pairs: the free shots' certificates (as ballistic_, absent without pairs),
+  // those of the shots turning free (by particle-store index), and its work arrays.
+  [[no_unique_address]] std::conditional_t<has_shot_shot, std::vector<T>, detail::Empty<7>>
+      free_wake_{};
+  std::vector<T> freed_wake_, widest_, free_flag_, margin_part_;
+  std::vector<std::uint32_t> candidates_of_, newly_active_, to_scan_;
   // The shots a contact pushed in the last force evaluation (each once), valid while the
   // particle store's changes() equals forced_stamp_ (sparse_forces).
   static constexpr std::uint64_t no_forced_list = std::numeric_limits<std::uint64_t>::max();
@@ -1965,7 +2003,6 @@ private:
   };
   [[no_unique_address]] std::conditional_t<pairs_take_travel, TravelBound, detail::Empty<5>>
       travel_{};
-  std::array<std::vector<T>, 4> sorted_;  ///< activate_close_pairs: x, y, z, reach in slab order
   std::vector<ParticleInit<T>> moving_;
   std::vector<id_type> moving_ids_;
   id_type next_shot_id_ = 0;
