@@ -1,7 +1,8 @@
 // Checkpoint and resume (io/checkpoint.hpp): a scene stopped halfway, written, read into a
 // freshly built scene and run on gives byte for byte the impact log, the counters and the
-// spot counts of the uninterrupted run, with fixed and with multi-rate stepping; files of
-// another composition or truncated files are rejected by name.
+// spot counts of the uninterrupted run, with fixed and with multi-rate stepping (also where a
+// collision of two free shots lies many macro steps ahead); files of another composition or
+// truncated files are rejected by name.
 #include <doctest/doctest.h>
 
 #include <filesystem>
@@ -9,6 +10,7 @@
 #include <string>
 
 #include "peendem/emit/circular_nozzle.hpp"
+#include "peendem/emit/shot_list.hpp"
 #include "peendem/io/checkpoint.hpp"
 #include "peendem/io/coverage.hpp"
 #include "peendem/observe/impact_log.hpp"
@@ -21,6 +23,7 @@
 #include "peendem/spatial/cell_list.hpp"
 #include "peendem/spatial/no_pairs.hpp"
 #include "support/invalid_argument.hpp"
+#include "support/scene_shots.hpp"
 
 using namespace peendem;
 
@@ -94,6 +97,39 @@ TEST_CASE("a resumed scene continues exactly as the uninterrupted one") {
     CHECK(a.emitted == b.emitted);
     CHECK(a.removed == b.removed);
   }
+}
+
+TEST_CASE("a resumed multi-rate scene finds a collision of two free shots many steps ahead") {
+  // A shot at 100 m/s runs into a resting one 3 mm away, far above the target. One macro step
+  // (64 fine steps) is 0.4 mm of its flight: after two both fly free, their collision ahead
+  // known only to certificates the checkpoint does not hold (scene/simulation.hpp,
+  // activate_close_pairs); the resumed scene must find it again.
+  using V3 = Eigen::Vector3d;
+  const auto make = [] {
+    SceneSettings<double> s;
+    s.time_step = 0.2 * rayleigh_time_step(peendem_test::shot_radius, Material<double>::steel());
+    s.target = Rectangle<double>(V3::Zero(), V3::UnitZ(), V3::UnitX(), 15e-3, 15e-3);
+    s.domain_lower = V3(-30e-3, -30e-3, -1e-3);
+    s.domain_upper = V3(30e-3, 30e-3, 21e-3);
+    s.shot_limit = 2;
+    s.multi_rate.substeps = 64;
+    ShotList<double> list({peendem_test::shot_at(V3(0, 0, 5e-3), V3(100, 0, 0)),
+                           peendem_test::shot_at(V3(3e-3, 1e-4, 5e-3), V3::Zero())});
+    return Simulation(s, HertzMindlinExact{}, FixedRestitution<double>(0.4),
+                      peendem_test::AllPairs{}, std::move(list), CollisionCounter{});
+  };
+  auto first = make();
+  first.run({.steps = 2});
+  REQUIRE(first.ballistic_particles().size() == 2);
+  std::stringstream file;
+  save_checkpoint(first, file);
+  auto resumed = make();
+  load_checkpoint(resumed, file);
+  resumed.run({.simulated_time = 60e-6});
+  CHECK(resumed.observer<CollisionCounter>().shot_shot == 1);
+  auto whole = make();
+  whole.run({.simulated_time = 60e-6});
+  CHECK(whole.observer<CollisionCounter>().shot_shot == 1);
 }
 
 TEST_CASE("checkpoint files go through a temporary and are read back from disk") {

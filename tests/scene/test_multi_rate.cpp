@@ -1,8 +1,8 @@
 // Multi-rate stepping (integrate/multi_rate.hpp, SceneSettings::multi_rate): free shots fly
 // macro steps ballistically, the rest take the fine step. Checked against fixed stepping of the
 // same scene: impacts of a free stream at the same times and velocities, a collision across
-// many macro steps with the same outcome, pairs closing along the close-pair search's sweep
-// axis from every phase, determinism, shots that must wait at the nozzle, the
+// many macro steps with the same outcome, pairs closing head-on from every phase of a macro
+// step, determinism, shots that must wait at the nozzle, the
 // speed cap's diagnostic, the settings' ranges, and ballistic jumps within a macro step against
 // taking every fine step (the kinetic-energy ledger under multi-rate stepping:
 // tests/scene/test_simulation.cpp).
@@ -170,11 +170,11 @@ TEST_CASE("a collision many macro steps ahead has the outcome of fixed stepping"
   for (std::uint64_t id : {0, 1}) CHECK((multi.at(id) - fixed.at(id)).norm() <= 1e-9 * 100);
 }
 
-TEST_CASE("pairs closing along the axis the shots spread most collide as with fixed stepping") {
-  // Ten pairs on one line along x, 5 mm apart (x is then the close-pair search's sweep axis),
-  // each closing head-on at 200 m/s from its own distance, 1.2 to 1.57 mm: the macro steps
-  // start at every phase of their approach, some with the pair nearly a whole search reach
-  // apart along the axis, where a search window a slab short loses it.
+TEST_CASE("pairs closing head-on from every phase collide as with fixed stepping") {
+  // Ten pairs on one line along x, 5 mm apart, each closing head-on at 200 m/s from its own
+  // distance, 1.2 to 1.57 mm: the macro steps start at every phase of their approach, some with
+  // the pair nearly a whole search reach apart, where a search a little short loses it (and
+  // where a free pair's certificate comes due just in time).
   const auto run = [](int substeps) {
     std::vector<ScheduledShot<double>> shots;
     for (int k = 0; k < 10; ++k) {
