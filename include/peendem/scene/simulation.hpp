@@ -48,6 +48,7 @@
 #include <concepts>
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <iterator>
 #include <limits>
 #include <numbers>
@@ -674,19 +675,25 @@ private:
 
   /// Removes the shots of s (the particle store or the ballistic one) outside the domain, from
   /// the last index down (a removal moves the last shot, already checked, into the hole). A
-  /// vectorised count of the shots outside comes first: usually there are none.
+  /// test of all in xsimd batches comes first: usually none is outside.
   /// With `only_due` (quiet shots, find_due), only the shots due() lists can be outside.
   /// Returns whether a shot was removed.
   bool remove_outside(ParticleStore<T>& s, bool only_due = false) {
     const std::size_t n = s.size();
     const DomainBounds domain = domain_bounds();
     const T *x = s.position.x(), *y = s.position.y(), *z = s.position.z();
-    std::uint32_t outside = 0;
-    if (only_due)
-      for (const std::uint32_t i : due()) outside += !domain.contains(x[i], y[i], z[i]);
-    else
-      for (std::size_t i = 0; i < n; ++i) outside += !domain.contains(x[i], y[i], z[i]);
-    if (outside == 0) return false;
+    bool outside = false;
+    if (only_due) {
+      for (const std::uint32_t i : due()) outside |= !domain.contains(x[i], y[i], z[i]);
+    } else {
+      using B = xsimd::batch<T>;
+      std::size_t i = 0;
+      for (; i + B::size <= n; i += B::size)
+        outside |= !xsimd::all(domain.contains(B::load_unaligned(x + i),
+                                               B::load_unaligned(y + i), B::load_unaligned(z + i)));
+      for (; i < n; ++i) outside |= !domain.contains(x[i], y[i], z[i]);
+    }
+    if (!outside) return false;
     for (std::size_t i = n; i-- > 0;) {
       if (domain.contains(x[i], y[i], z[i])) continue;
       require_finite_state(s, i);
@@ -1396,7 +1403,7 @@ private:
       own_reach_[u] = reach_bound(speed_[u], g, h, margin);
       cap_reach_[u] = reach_bound(v_cap, g, h, margin);
     }
-    active_.assign(n, 0);
+    active_.assign(n + 8, 0);  // (activate_close_pairs reads it by 8)
     // Open contacts keep their shots active (index_of gives na for a shot no longer here).
     const auto keep = [&](id_type id) {
       if (const std::size_t i = store_.index_of(id); i < na) active_[i] = 1;
@@ -1532,21 +1539,33 @@ private:
       newly_active_.push_back(u);
     };
     // The shots active so far, then the ones to test by the second rule (branch-free passes).
-    newly_active_.resize(n);
+    newly_active_.resize(n + 8);
     std::size_t count = 0;
-    for (std::uint32_t u = 0; u < n; ++u) {
-      newly_active_[count] = u;
-      count += active_[u];
+    for (std::uint32_t u = 0; u < n; u += 8) {  // (active_ has room for 8 more)
+      std::uint64_t word;
+      std::memcpy(&word, active_.data() + u, sizeof word);
+      if (word == 0) continue;
+      for (std::uint32_t k = u; k < u + 8; ++k) {
+        newly_active_[count] = k;
+        count += active_[k];
+      }
     }
     newly_active_.resize(count);
     const T due_by = time_ + h * (T(1) + T(1e-9));
     to_scan_.resize(n);
     for (std::uint32_t u = 0; u < na; ++u) to_scan_[u] = u;
     count = na;
-    for (std::uint32_t u = std::uint32_t(na); u < n; ++u) {
-      to_scan_[count] = u;
-      count += !(free_wake_[u - na] > due_by);
-    }
+    const T* wake = free_wake_.data();
+    detail::scan_in_batches<T>(
+        std::uint32_t(0), std::uint32_t(n - na),
+        [&]<class S>(std::uint32_t k) {
+          if constexpr (std::is_same_v<S, T>) return !(wake[k] > due_by);
+          else return !(S::load_unaligned(wake + k) > S(due_by));
+        },
+        [&](std::uint32_t k, bool due) {
+          to_scan_[count] = std::uint32_t(na) + k;
+          count += due;
+        });
     to_scan_.resize(count);
     // The second rule. A pair one of whose shots is active by now is left to the first.
     for (const std::uint32_t u : to_scan_) {
@@ -1659,13 +1678,14 @@ private:
                            ", velocity " + detail::format_vector(v));
   }
 
-  /// The domain's six bounds; contains() is the domain test (NaN is outside), with `&` rather
-  /// than `&&` so that a loop of it over the particle arrays vectorises.
+  /// The domain's six bounds; contains() is the domain test (NaN is outside) of a shot (S = T,
+  /// a bool) or of an xsimd batch of shots (a batch_bool), with `&` rather than `&&`.
   struct DomainBounds {
     T lo[3], hi[3];
-    bool contains(T x, T y, T z) const noexcept {
-      return (x >= lo[0]) & (x <= hi[0]) & (y >= lo[1]) & (y <= hi[1]) & (z >= lo[2]) &
-             (z <= hi[2]);
+    template <class S>
+    auto contains(const S& x, const S& y, const S& z) const noexcept {
+      return (x >= S(lo[0])) & (x <= S(hi[0])) & (y >= S(lo[1])) & (y <= S(hi[1])) &
+             (z >= S(lo[2])) & (z <= S(hi[2]));
     }
   };
   DomainBounds domain_bounds() const noexcept {
