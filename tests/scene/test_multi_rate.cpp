@@ -1,8 +1,8 @@
 // Multi-rate stepping (integrate/multi_rate.hpp, SceneSettings::multi_rate): free shots fly
 // macro steps ballistically, the rest take the fine step. Checked against fixed stepping of the
 // same scene: impacts of a free stream at the same times and velocities, a collision across
-// many macro steps with the same outcome, pairs closing head-on from every phase of a macro
-// step, determinism, shots that must wait at the nozzle, the
+// many macro steps with the same outcome (also with more shots active than the free shots'
+// certificates serve), pairs closing head-on from every phase of a macro step, determinism, shots that must wait at the nozzle, the
 // speed cap's diagnostic, the settings' ranges, and ballistic jumps within a macro step against
 // taking every fine step (the kinetic-energy ledger under multi-rate stepping:
 // tests/scene/test_simulation.cpp).
@@ -168,6 +168,35 @@ TEST_CASE("a collision many macro steps ahead has the outcome of fixed stepping"
   REQUIRE(multi.size() == 2);
   CHECK(fixed.at(1).x() > 10);  // the resting shot was struck
   for (std::uint64_t id : {0, 1}) CHECK((multi.at(id) - fixed.at(id)).norm() <= 1e-9 * 100);
+}
+
+TEST_CASE("with many shots active a collision far ahead still has the outcome of fixed steps") {
+  // The collision of the test above, with 36 shots resting 1 um above the target (each active
+  // by its gap at every macro step): more than certificate_active_limit shots are active, so
+  // the scene's sweep of all pairs classifies them, not the free shots' certificates.
+  const auto run = [](int substeps) {
+    std::vector<ScheduledShot<double>> shots{shot_at(V3(0, 0, 5e-3), V3(100, 0, 0)),
+                                             shot_at(V3(3e-3, 1e-4, 5e-3), V3::Zero())};
+    for (int k = 0; k < 36; ++k)
+      shots.push_back(shot_at(V3(-6e-3 + 2e-3 * (k % 6), -6e-3 + 2e-3 * (k / 6),
+                                 shot_radius + 1e-6),
+                              V3::Zero()));
+    auto s = nozzle_settings(shots.size(), substeps);
+    Simulation sim(s, HertzMindlinExact{}, FixedRestitution<double>(0.4), AllPairs{},
+                   ShotList<double>(std::move(shots)), CollisionCounter{});
+    sim.run({.simulated_time = 60e-6});
+    REQUIRE(sim.observer<CollisionCounter>().shot_shot == 1);
+    if (substeps > 0) CHECK(sim.particles().size() >= 36);  // the resting shots are active
+    return velocities_by_id(sim);
+  };
+  const auto fixed = run(0), multi = run(64);
+  REQUIRE(fixed.size() == 38);
+  REQUIRE(multi.size() == 38);
+  CHECK(fixed.at(1).x() > 10);  // the resting shot was struck
+  for (std::uint64_t id = 0; id < 38; ++id) {
+    CAPTURE(id);
+    CHECK((multi.at(id) - fixed.at(id)).norm() <= 1e-9 * 100);
+  }
 }
 
 TEST_CASE("pairs closing head-on from every phase collide as with fixed stepping") {

@@ -1486,13 +1486,22 @@ private:
   /// free shot, as long as both fly free; set by a scan of the free shots whenever a shot turns
   /// free or its certificate comes due). Free shots ahead of and behind each other in a jet fly
   /// side by side: few certificates come due. The candidates of a shot's tests are the shots
-  /// within both widest bounds, from a scan of all in xsimd batches. Reads flight_
-  /// (sort_active); sets the certificates of the ballistic store's shots, and of those about
-  /// to join it in freed_wake_.
+  /// within both widest bounds, from a scan of all in xsimd batches. With more than
+  /// certificate_active_limit shots active in the last macro step (a dense jet: mass flow x10
+  /// holds ~550 of ~1440) those scans would cost O(n^2), and a sweep of all pairs takes over
+  /// (activate_close_pairs_by_sweep). Reads flight_ (sort_active); sets the certificates of the
+  /// ballistic store's shots, and of those about to join it in freed_wake_.
   void activate_close_pairs(std::size_t na, std::size_t n, T h) {
     constexpr T infinity = std::numeric_limits<T>::infinity();
     freed_wake_.assign(na, infinity);
     if (n < 2) return;
+    if (na > certificate_active_limit) {
+      activate_close_pairs_by_sweep(n, h);
+      // It keeps no certificates: every free shot is due at the next macro step.
+      freed_wake_.assign(na, -infinity);
+      std::fill(free_wake_.begin(), free_wake_.end(), -infinity);
+      return;
+    }
     const T* radius = flight_.radius.data();
     const T *x = flight_.x[0].data(), *y = flight_.x[1].data(), *z = flight_.x[2].data();
     const T* cap = cap_reach_.data();
@@ -1501,19 +1510,12 @@ private:
     for (std::size_t u = 0; u < n; ++u) widest_[u] = radius[u] + cap[u];
     // The shots within both widest bounds of u, u itself among them (as rounded, with slack,
     // so that no pair the rules below keep is lost).
-    constexpr T prefilter_slack = T(1.0001);
     if (candidates_of_.size() < n + 8) candidates_of_.resize(n + 8);
     const auto candidates = [&](std::uint32_t u) {
       const T xp = x[u], yp = y[u], zp = z[u], wp = widest_[u];
       const T* wide = widest_.data();
       const auto within = [&]<class S>(std::uint32_t w) {
-        const auto load = [w](const T* a) {
-          if constexpr (std::is_same_v<S, T>) return a[w];
-          else return S::load_unaligned(a + w);
-        };
-        const S reach = (S(wp) + load(wide)) * prefilter_slack;
-        const S dx = S(xp) - load(x), dy = S(yp) - load(y), dz = S(zp) - load(z);
-        return !(dx * dx + dy * dy + dz * dz > reach * reach);
+        return within_prefilter<S>(x, y, z, wide, w, xp, yp, zp, wp);
       };
       std::uint32_t* out = candidates_of_.data();
       std::size_t count = 0;
@@ -1596,6 +1598,141 @@ private:
       if (u < na) freed_wake_[u] = wake;
       else free_wake_[u - na] = wake;
     }
+  }
+
+  /// activate_close_pairs' rules where many shots are active (a dense jet), whose scans of all
+  /// shots from each would cost O(n^2): every pair within both widest bounds (cap_reach_), from
+  /// a sweep along the axis the shots spread most, then the exact rules, closed over chains.
+  /// Reads flight_ (sort_active).
+  void activate_close_pairs_by_sweep(std::size_t n, T h) {
+    const T* radius = flight_.radius.data();
+    Vector3 sum = Vector3::Zero(), sum2 = Vector3::Zero();
+    for (std::size_t u = 0; u < n; ++u) {
+      const Vector3 p = flight_.position(u);
+      sum += p;
+      sum2 += p.cwiseAbs2();
+    }
+    // Slabs across the axis of largest variance (a jet's own axis), a quarter of twice the
+    // widest reach thick, filled by counting sort; each shot is tested against the later ones
+    // in its slab and those in the next four, in xsimd batches (thinner slabs, fewer shots
+    // tested in vain: 1.125 twice-reaches on average instead of 1.5 for one slab).
+    const Vector3 variance = sum2 - sum.cwiseAbs2() / T(n);
+    int axis = 0;
+    variance.maxCoeff(&axis);
+    const T* along = flight_.x[axis].data();
+    T widest = T(0);
+    T lo = std::numeric_limits<T>::infinity(), hi = -lo;
+    for (std::size_t u = 0; u < n; ++u) {
+      widest = std::max(widest, radius[u] + cap_reach_[u]);
+      lo = std::min(lo, along[u]), hi = std::max(hi, along[u]);
+    }
+    // A pair the prefilter keeps is at most 2 * widest * prefilter_slack apart along the axis;
+    // slabs 64 eps thicker than a quarter of that put it at most four slabs apart however the
+    // products round. No more than ~8 slabs per shot (thicker slabs only add candidates).
+    constexpr std::uint32_t reach_slabs = 4;
+    const T eps = std::numeric_limits<T>::epsilon();
+    T width = T(2) * widest * prefilter_slack * (T(1) + T(64) * eps) / T(reach_slabs);
+    const T max_slabs = T(8 * n + 64);
+    if ((hi - lo) / width + T(1) > max_slabs)
+      width = std::max(width, (hi - lo) / (max_slabs - T(1)));
+    const T inverse_width = T(1) / width;
+    const T top = (hi - lo) * inverse_width;  // (NaN if a position or a reach is not finite)
+    const std::uint32_t slabs = top < max_slabs - T(1) ? std::uint32_t(top) + 1
+                                                       : std::uint32_t(max_slabs);
+    cell_of_.resize(n);
+    for (std::size_t u = 0; u < n; ++u) {
+      const T t = (along[u] - lo) * inverse_width;  // (a NaN goes to slab 0)
+      cell_of_[u] = t >= T(1) ? (t < T(slabs - 1) ? std::uint32_t(t) : slabs - 1) : 0;
+    }
+    // Counting sort: counts, their running sums (the end of each slab), then the shots placed
+    // from the last one down, which leaves each slab's start and its shots in ascending order.
+    cell_start_.assign(std::size_t(slabs) + 1, 0);
+    for (std::size_t u = 0; u < n; ++u) ++cell_start_[cell_of_[u]];
+    for (std::size_t k = 1; k < slabs; ++k) cell_start_[k] += cell_start_[k - 1];
+    cell_start_[slabs] = std::uint32_t(n);
+    cell_members_.resize(n);
+    for (std::size_t u = n; u-- > 0;) cell_members_[--cell_start_[cell_of_[u]]] = std::uint32_t(u);
+    // The shots in slab order, as plain arrays: the scan below reads them in batches.
+    for (auto& c : sorted_) c.resize(n);
+    for (std::size_t x = 0; x < n; ++x) {
+      const std::uint32_t u = cell_members_[x];
+      for (int c = 0; c < 3; ++c) sorted_[c][x] = flight_.x[c][u];
+      sorted_[3][x] = radius[u] + cap_reach_[u];
+    }
+    close_pairs_.clear();
+    // The exact test of a pair that passed the prefilter (as rounded, with slack, so no pair
+    // the exact test keeps is lost).
+    const auto test = [&](std::uint32_t u, std::uint32_t w) {
+      const Vector3 dx = flight_.position(u) - flight_.position(w);
+      if (std::abs(dx[axis]) > radius[u] + radius[w] + cap_reach_[u] + cap_reach_[w]) return;
+      const T gap = dx.norm() - radius[u] - radius[w];
+      if (gap > cap_reach_[u] + cap_reach_[w]) return;
+      // Both free: their relative motion is exactly linear (gravity cancels), so the gap
+      // they can close is the approach along the relative path within h.
+      const Vector3 dv = flight_.velocity(u) - flight_.velocity(w);
+      const T margin = own_reach_[u] - speed_[u] * h + own_reach_[w] - speed_[w] * h;
+      close_pairs_.push_back(
+          {gap, closest_approach(dx, dv, h) - radius[u] - radius[w] - margin, u, w});
+    };
+    // The distance prefilter, without a branch per pair: every pair of a batch that has one
+    // within reach is written as x << 32 | y, and kept by advancing the count when it passes
+    // (most batches have none); the exact tests follow, in the order found.
+    const T *sx = sorted_[0].data(), *sy = sorted_[1].data(), *sz = sorted_[2].data(),
+            *sr = sorted_[3].data();
+    std::size_t found = 0;
+    for (std::uint32_t x = 0; x < n; ++x) {
+      const std::uint32_t k = cell_of_[cell_members_[x]];
+      const std::uint32_t end = cell_start_[std::min(k + 1 + reach_slabs, slabs)];
+      if (scan_found_.size() < found + (end - x))  // room for every pair x can write
+        scan_found_.resize(std::max(2 * scan_found_.size(), found + (end - x) + 256));
+      std::uint64_t* out = scan_found_.data();
+      std::size_t count = found;  // a local: `out` could alias a size_t in memory
+      const T xp = sx[x], yp = sy[x], zp = sz[x], rp = sr[x];
+      // x against y .. y + lanes of S (a batch, or T).
+      const auto within = [&]<class S>(std::uint32_t y) {
+        return within_prefilter<S>(sx, sy, sz, sr, y, xp, yp, zp, rp);
+      };
+      const auto keep = [&](std::uint32_t y, bool near) {
+        out[count] = std::uint64_t(x) << 32 | y;
+        count += near;
+      };
+      detail::scan_in_batches<T>(x + 1, end, within, keep);
+      found = count;
+    }
+    for (std::size_t k = 0; k < found; ++k)
+      test(cell_members_[scan_found_[k] >> 32], cell_members_[std::uint32_t(scan_found_[k])]);
+    for (bool changed = true; changed;) {
+      changed = false;
+      for (const ClosePair& p : close_pairs_) {
+        if (active_[p.u] && active_[p.w]) continue;
+        const bool touch = active_[p.u] || active_[p.w]
+                               ? !(p.gap > (active_[p.u] ? cap_reach_[p.u] : own_reach_[p.u]) +
+                                               (active_[p.w] ? cap_reach_[p.w] : own_reach_[p.w]))
+                               : !(p.free_gap > T(0));
+        if (touch) {
+          active_[p.u] = active_[p.w] = 1;
+          changed = true;
+        }
+      }
+    }
+  }
+
+  static constexpr std::size_t certificate_active_limit = 32;
+
+  /// The pair prefilter's reach over the exact rules' (roundings).
+  static constexpr T prefilter_slack = T(1.0001);
+  /// Whether shots q .. q + lanes of S (an xsimd batch, or T) of the arrays x, y, z, widest
+  /// are within the prefilter's reach of a shot at (xp, yp, zp) whose widest reach is wp.
+  template <class S>
+  static auto within_prefilter(const T* x, const T* y, const T* z, const T* widest,
+                               std::uint32_t q, T xp, T yp, T zp, T wp) noexcept {
+    const auto load = [q](const T* a) {
+      if constexpr (std::is_same_v<S, T>) return a[q];
+      else return S::load_unaligned(a + q);
+    };
+    const S reach = (S(wp) + load(widest)) * prefilter_slack;
+    const S dx = S(xp) - load(x), dy = S(yp) - load(y), dz = S(zp) - load(z);
+    return !(dx * dx + dy * dy + dz * dz > reach * reach);
   }
 
   /// The least time from now at which free shot u's linear path relative to another free
@@ -1717,6 +1854,12 @@ private:
     [[nodiscard]] Vector3 position(std::size_t u) const { return {x[0][u], x[1][u], x[2][u]}; }
     [[nodiscard]] Vector3 velocity(std::size_t u) const { return {v[0][u], v[1][u], v[2][u]}; }
   };
+  struct ClosePair {
+    T gap;       ///< now
+    T free_gap;  ///< smallest within the macro step if both fly free (margins taken off)
+    std::uint32_t u, w;
+  };
+
   /// Smallest |dx + t dv| over t in [0, h].
   static T closest_approach(const Vector3& dx, const Vector3& dv, T h) noexcept {
     const T dv2 = dv.squaredNorm();
@@ -1998,6 +2141,11 @@ private:
       free_wake_{};
   std::vector<T> freed_wake_, widest_, free_flag_, margin_part_;
   std::vector<std::uint32_t> candidates_of_, newly_active_, to_scan_;
+  // activate_close_pairs_by_sweep's slabs, pairs found and shots in slab order (x, y, z, reach).
+  std::vector<std::uint32_t> cell_start_, cell_of_, cell_members_;
+  std::vector<ClosePair> close_pairs_;
+  std::vector<std::uint64_t> scan_found_;
+  std::array<std::vector<T>, 4> sorted_;
   // The shots a contact pushed in the last force evaluation (each once), valid while the
   // particle store's changes() equals forced_stamp_ (sparse_forces).
   static constexpr std::uint64_t no_forced_list = std::numeric_limits<std::uint64_t>::max();
