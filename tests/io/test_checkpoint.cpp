@@ -101,8 +101,8 @@ TEST_CASE("a resumed scene continues exactly as the uninterrupted one") {
 
 TEST_CASE("a resumed multi-rate scene finds a collision of two free shots many steps ahead") {
   // A shot at 100 m/s runs into a resting one 3 mm away, far above the target. One macro step
-  // (64 fine steps) is 0.4 mm of its flight: after two both fly free, their collision ahead
-  // known only to certificates the checkpoint does not hold (scene/simulation.hpp,
+  // (64 fine steps) is 0.4 mm of its flight: after two both fly free, and their collision
+  // ahead is known only to certificates the checkpoint does not hold (scene/simulation.hpp,
   // activate_close_pairs); the resumed scene must find it again.
   using V3 = Eigen::Vector3d;
   const auto make = [] {

@@ -2,10 +2,10 @@
 // macro steps ballistically, the rest take the fine step. Checked against fixed stepping of the
 // same scene: impacts of a free stream at the same times and velocities, a collision across
 // many macro steps with the same outcome (also with more shots active than the free shots'
-// certificates serve), pairs closing head-on from every phase of a macro step, determinism, shots that must wait at the nozzle, the
-// speed cap's diagnostic, the settings' ranges, and ballistic jumps within a macro step against
-// taking every fine step (the kinetic-energy ledger under multi-rate stepping:
-// tests/scene/test_simulation.cpp).
+// certificates serve), pairs closing head-on from every phase of a macro step, determinism,
+// shots that must wait at the nozzle, the speed cap's diagnostic, the settings' ranges, and
+// ballistic jumps within a macro step against taking every fine step (the kinetic-energy ledger
+// under multi-rate stepping: tests/scene/test_simulation.cpp).
 #include <doctest/doctest.h>
 
 #include <cmath>
