@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cmath>
+#include <cstddef>
 #include <type_traits>
 
 // GCC 12 flags its own AVX-512 intrinsics (_mm512_sqrt_pd, _mm512_max_pd: an intentionally
@@ -39,6 +40,14 @@ S dot(const Vec3<S>& a, const Vec3<S>& b) {
 template <class S>
 Vec3<S> cross(const Vec3<S>& a, const Vec3<S>& b) {
   return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
+}
+
+/// Element i of the array p as S = T, or elements i .. i + lanes as S = an xsimd batch of T:
+/// the load of a test written once over the scalar type for a scan's whole batches and its tail.
+template <class S, class T>
+S load_lanes(const T* p, std::size_t i) noexcept {
+  if constexpr (std::is_same_v<S, T>) return p[i];
+  else return S::load_unaligned(p + i);
 }
 
 /// select(mask, a, b) for plain numbers; xsimd provides the batch overload, found by ADL.

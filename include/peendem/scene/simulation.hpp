@@ -66,6 +66,7 @@
 #include "peendem/core/detail/flat_map.hpp"
 #include "peendem/core/effective.hpp"
 #include "peendem/core/error.hpp"
+#include "peendem/core/lanes.hpp"
 #include "peendem/core/material.hpp"
 #include "peendem/core/particles.hpp"
 #include "peendem/emit/emitter.hpp"
@@ -935,10 +936,7 @@ private:
       // Shots i .. i + lanes of S (xsimd::batch<T> or T).
       const auto flag_shots = [&]<class S>(std::size_t i) {
         using std::abs;
-        const auto load = [i](const T* p) {
-          if constexpr (std::is_same_v<S, T>) return p[i];
-          else return S::load_unaligned(p + i);
-        };
+        const auto load = [i](const T* p) { return load_lanes<S>(p, i); };
         const S xi = load(x), yi = load(y), zi = load(z);
         const S reach = load(r) + two_dt * path_speed_of(load(vx), load(vy), load(vz));
         S near;
@@ -1561,8 +1559,7 @@ private:
     detail::scan_in_batches<T>(
         std::uint32_t(0), std::uint32_t(n - na),
         [&]<class S>(std::uint32_t k) {
-          if constexpr (std::is_same_v<S, T>) return !(wake[k] > due_by);
-          else return !(S::load_unaligned(wake + k) > S(due_by));
+          return !(load_lanes<S>(wake, k) > S(due_by));
         },
         [&](std::uint32_t k, bool due) {
           to_scan_[count] = std::uint32_t(na) + k;
@@ -1726,10 +1723,7 @@ private:
   template <class S>
   static auto within_prefilter(const T* x, const T* y, const T* z, const T* widest,
                                std::uint32_t q, T xp, T yp, T zp, T wp) noexcept {
-    const auto load = [q](const T* a) {
-      if constexpr (std::is_same_v<S, T>) return a[q];
-      else return S::load_unaligned(a + q);
-    };
+    const auto load = [q](const T* a) { return load_lanes<S>(a, q); };
     const S reach = (S(wp) + load(widest)) * prefilter_slack;
     const S dx = S(xp) - load(x), dy = S(yp) - load(y), dz = S(zp) - load(z);
     return !(dx * dx + dy * dy + dz * dz > reach * reach);
@@ -1747,10 +1741,7 @@ private:
     const T pp = part[u];
     constexpr T widening = T(1) + T(1e-6);
     const auto time_of = [&]<class S>(std::size_t w) {
-      const auto load = [w](const T* a) {
-        if constexpr (std::is_same_v<S, T>) return a[w];
-        else return S::load_unaligned(a + w);
-      };
+      const auto load = [w](const T* a) { return load_lanes<S>(a, w); };
       const S t = first_within<T, S>(S(xp) - load(x), S(yp) - load(y), S(zp) - load(z),
                                      S(wxp) - load(vx), S(wyp) - load(vy), S(wzp) - load(vz),
                                      (S(pp) + load(part)) * widening);

@@ -85,6 +85,7 @@
 
 #include "peendem/core/detail/batch_scan.hpp"
 #include "peendem/core/error.hpp"
+#include "peendem/core/lanes.hpp"
 #include "peendem/core/particles.hpp"
 #include "peendem/spatial/detail/radix_sort.hpp"
 #include "peendem/spatial/pairs.hpp"
@@ -401,8 +402,7 @@ public:
     const T limit = T(2) * travel_ * (T(1) + T(8) * std::numeric_limits<T>::epsilon());
     const T* gap = gaps_.data();
     const auto below = [&]<class S>(std::size_t k) {
-      if constexpr (std::is_same_v<S, T>) return gap[k] < limit;
-      else return S::load_unaligned(gap + k) < S(limit);
+      return load_lanes<S>(gap, k) < S(limit);
     };
     detail::scan_in_batches<T>(std::size_t(0), gaps_.size(), below,
                                [&](std::size_t k, bool possible) {
@@ -584,10 +584,7 @@ private:
   template <class S>
   static auto within_cutoff(T xp, T yp, T zp, T rp_skin, const T* x, const T* y, const T* z,
                             const T* radius, std::size_t q) noexcept {
-    const auto load = [q](const T* a) {
-      if constexpr (std::is_same_v<S, T>) return a[q];
-      else return S::load_unaligned(a + q);
-    };
+    const auto load = [q](const T* a) { return load_lanes<S>(a, q); };
     const S dx = S(xp) - load(x), dy = S(yp) - load(y), dz = S(zp) - load(z);
     const S cutoff = S(rp_skin) + load(radius);
     return dx * dx + dy * dy + dz * dz < cutoff * cutoff;
