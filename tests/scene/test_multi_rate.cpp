@@ -2,7 +2,8 @@
 // macro steps ballistically, the rest take the fine step. Checked against fixed stepping of the
 // same scene: impacts of a free stream at the same times and velocities, a collision across
 // many macro steps with the same outcome (also with more shots active than the free shots'
-// certificates serve), pairs closing head-on from every phase of a macro step, determinism,
+// certificates serve, and between shots freed while that many were), a blow passed down a
+// row within a macro step, pairs closing head-on from every phase of a macro step, determinism,
 // shots that must wait at the nozzle, the speed cap's diagnostic, the settings' ranges, and
 // ballistic jumps within a macro step against taking every fine step (the kinetic-energy ledger
 // under multi-rate stepping: tests/scene/test_simulation.cpp).
@@ -196,6 +197,70 @@ TEST_CASE("with many shots active a collision far ahead still has the outcome of
   for (std::uint64_t id = 0; id < 38; ++id) {
     CAPTURE(id);
     CHECK((multi.at(id) - fixed.at(id)).norm() <= 1e-9 * 100);
+  }
+}
+
+TEST_CASE("shots freed while many were active still find their collision many steps ahead") {
+  // 36 shots rise from 1 um above the target at 50 m/s: more than certificate_active_limit are
+  // active in the first macro steps (the sweep classifies them), then all fly free. Two of
+  // them converge and collide ~3 mm up, many macro steps after they turned free.
+  const auto run = [](int substeps) {
+    std::vector<ScheduledShot<double>> shots{
+        shot_at(V3(-1e-3, 0, shot_radius + 1e-6), V3(50.0 / 3, 0, 50)),
+        shot_at(V3(1e-3, 1e-4, shot_radius + 1e-6), V3(-50.0 / 3, 0, 50))};
+    for (int k = 0; k < 34; ++k)
+      shots.push_back(shot_at(V3(-12e-3 + 2e-3 * (k % 12) + 1e-3 * (k / 12 % 2),
+                                 4e-3 + 2e-3 * (k / 12), shot_radius + 1e-6),
+                              V3(0, 0, 50)));
+    auto s = nozzle_settings(shots.size(), substeps);
+    Simulation sim(s, HertzMindlinExact{}, FixedRestitution<double>(0.4), AllPairs{},
+                   ShotList<double>(std::move(shots)), CollisionCounter{});
+    sim.step();
+    if (substeps > 0) CHECK(sim.particles().size() == 36);  // all active at first
+    sim.run({.simulated_time = 100e-6});
+    if (substeps > 0) CHECK(sim.particles().size() < 4);  // then (nearly) all free
+    REQUIRE(sim.observer<CollisionCounter>().shot_shot == 1);
+    REQUIRE(sim.observer<CollisionCounter>().shot_target == 0);
+    return velocities_by_id(sim);
+  };
+  const auto fixed = run(0), multi = run(64);
+  REQUIRE(fixed.size() == 36);
+  REQUIRE(multi.size() == 36);
+  CHECK(fixed.at(0).x() < 10);  // the converging pair collided
+  for (std::uint64_t id = 0; id < 36; ++id) {
+    CAPTURE(id);
+    CHECK((multi.at(id) - fixed.at(id)).norm() <= 1e-9 * 100);
+  }
+}
+
+TEST_CASE("a row struck within one macro step passes the blow on as with fixed stepping") {
+  // A shot at 100 m/s strikes the first of five resting in a row along x, 20 um apart, far
+  // above the target: the blow runs down the row within a macro step or two (a Newton's
+  // cradle). Only the first pair is closing; each further shot is active because the one
+  // before it may be struck and reach it within the macro step, so the chain must be followed
+  // from every shot it marks, down to the last.
+  const auto run = [](int substeps) {
+    const double pitch = 2 * shot_radius + 20e-6;
+    std::vector<ScheduledShot<double>> shots{shot_at(V3(-pitch - 0.1e-3, 0, 5e-3), V3(100, 0, 0))};
+    for (int k = 0; k < 5; ++k) shots.push_back(shot_at(V3(pitch * k, 0, 5e-3), V3::Zero()));
+    auto s = nozzle_settings(shots.size(), substeps);
+    Simulation sim(s, HertzMindlinExact{}, FixedRestitution<double>(0.4), AllPairs{},
+                   ShotList<double>(std::move(shots)), CollisionCounter{});
+    sim.run({.simulated_time = 20e-6});
+    REQUIRE(sim.observer<CollisionCounter>().shot_shot >= 5);
+    return velocities_by_id(sim);
+  };
+  const auto fixed = run(0);
+  REQUIRE(fixed.size() == 6);
+  CHECK(fixed.at(5).x() > 10);  // the last of the row was struck
+  for (const int substeps : {32, 64}) {
+    CAPTURE(substeps);
+    const auto multi = run(substeps);
+    REQUIRE(multi.size() == 6);
+    for (std::uint64_t id = 0; id < 6; ++id) {
+      CAPTURE(id);
+      CHECK((multi.at(id) - fixed.at(id)).norm() <= 1e-9 * 100);
+    }
   }
 }
 

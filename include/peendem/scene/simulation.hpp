@@ -1495,9 +1495,10 @@ private:
     if (n < 2) return;
     if (na > certificate_active_limit) {
       activate_close_pairs_by_sweep(n, h);
-      // It keeps no certificates: every free shot is due at the next macro step.
+      // It sets no certificates: the shots it frees are due at the next macro step. The shots
+      // free before keep theirs, which still bound their touch with every shot free then; the
+      // freed shots' scans will bound the rest.
       freed_wake_.assign(na, -infinity);
-      std::fill(free_wake_.begin(), free_wake_.end(), -infinity);
       return;
     }
     const T* radius = flight_.radius.data();
