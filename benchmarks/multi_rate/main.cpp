@@ -4,8 +4,10 @@
 // normal impact velocity, shot-target and shot-shot collisions, energy lost in shot-target
 // contacts, each the mean over seeds, as a difference from the reference's mean; the seed-to-
 // seed scatter of the reference (standard error of its mean) says how much of a difference is
-// sampling noise. CPU seconds per run (this process's CPU time, median over the seeds; the
-// machine may be shared); the restitution maps are built before the clock starts.
+// sampling noise. The last rows resolve each shot-target contact in fewer steps than the
+// default 64 (SceneSettings::resolved_steps_per_contact). CPU seconds per run (this process's
+// CPU time, median over the seeds; the machine may be shared); the restitution maps are built
+// before the clock starts.
 //
 // Usage: multi_rate_error [shots=10000] [seeds=4] [angle_deg=90]
 #include <algorithm>
@@ -35,11 +37,12 @@ struct Run {
 };
 
 Run run(double dt_fraction, int substeps, std::uint64_t seed, std::size_t shots, double angle,
-        bool jumps = true) {
+        bool jumps = true, int resolved_steps = 64) {
   PaperScene<double> scene = paper_scene<double>(100.0, angle, shots, dt_fraction);
   scene.nozzle.seed = seed;
   scene.settings.multi_rate.substeps = substeps;
   scene.settings.multi_rate.ballistic_jumps = jumps;
+  scene.settings.resolved_steps_per_contact = resolved_steps;
   Simulation sim(scene.settings, HertzMindlinExact{}, FixedRestitution<double>(0.4),
                  HashedCellList<double>(0.25 * scene.nozzle.shot_radius),
                  CircularNozzle<double>(scene.nozzle), CollisionCounter{},
@@ -63,6 +66,7 @@ struct Config {
   double dt_fraction;
   int substeps;
   bool jumps = true;  ///< MultiRate::ballistic_jumps
+  int resolved_steps = 64;  ///< SceneSettings::resolved_steps_per_contact
 };
 
 }  // namespace
@@ -73,13 +77,16 @@ int main(int argc, char** argv) {
   const auto shots = std::size_t(positional(argc, argv, 1, 10000, 1, 1e8, "shots", usage));
   const int seeds = int(positional(argc, argv, 2, 4, 1, 1000, "seeds", usage));
   const double angle = positional(argc, argv, 3, 90, 1, 90, "angle_deg", usage);
-  (void)run(0.2, 0, 99, 20, angle);  // builds the restitution maps outside the clock
+  for (const int steps : {64, 32, 16})  // builds the restitution maps outside the clock
+    (void)run(0.2, 0, 99, 20, angle, true, steps);
   const std::vector<Config> configs = {
       {"fixed 0.05 T_R (reference)", 0.05, 0}, {"fixed 0.2 T_R", 0.2, 0},
       {"multi-rate 0.2 T_R x 8", 0.2, 8},      {"multi-rate 0.2 T_R x 16", 0.2, 16},
       {"multi-rate 0.2 T_R x 32", 0.2, 32},    {"multi-rate 0.2 T_R x 64", 0.2, 64},
       {"multi-rate 0.1 T_R x 32", 0.1, 32},    {"x 32, no ballistic jumps", 0.2, 32, false},
-      {"x 64, no ballistic jumps", 0.2, 64, false}};
+      {"x 64, no ballistic jumps", 0.2, 64, false},
+      {"x 32, resolved in 32 steps", 0.2, 32, true, 32},
+      {"x 32, resolved in 16 steps", 0.2, 32, true, 16}};
   std::printf("# paper scene, %zu shots, %.1f deg, %d seeds; figures: mean over seeds; "
               "differences from the reference in %%\n", shots, angle, seeds);
   std::printf("%-28s %8s %7s", "stepping", "cpu_s", "fine%");
@@ -90,7 +97,8 @@ int main(int argc, char** argv) {
     const Config& c = configs[k];
     std::vector<Run> runs;
     for (int s = 0; s < seeds; ++s)
-      runs.push_back(run(c.dt_fraction, c.substeps, 1 + s, shots, angle, c.jumps));
+      runs.push_back(
+          run(c.dt_fraction, c.substeps, 1 + s, shots, angle, c.jumps, c.resolved_steps));
     std::vector<double> cpu;
     double mean[figure_count] = {}, fine = 0;
     for (const Run& r : runs) {

@@ -63,6 +63,7 @@ shots = 10000
 dt_fraction = 0.2         # of the Rayleigh time step
 multi_rate = 32           # fine steps per macro step for free shots; 0 = every shot every step
 ballistic_jumps = true    # multi-rate: active shots out of reach of everything skip fine steps
+resolved_steps = 64       # steps per elastic duration of a resolved shot-target contact; 0 = sampled by dt
 target_stl = ""           # STL of the part (m; peened face through the origin, facing +z); "" = the 30 mm cube
 seed = 1
 no_shot_shot = false
@@ -76,6 +77,7 @@ struct Config {
   std::string restitution;
   double cor = 0, shot_shot_cor = 0, friction = 0, dt_fraction = 0;
   std::int64_t shots = 0, seed = 0, multi_rate = 0;
+  std::int64_t resolved_steps = 64;  ///< SceneSettings::resolved_steps_per_contact
   bool no_shot_shot = false, json = false;
   bool ballistic_jumps = true;  ///< multi-rate stepping's jumps of the active shots (MultiRate)
   std::string out, target_stl;
@@ -173,6 +175,7 @@ inline void apply_toml(const toml::table& table, Config& c, const std::string& s
     else if (key == "seed") c.seed = integer_of(node, key);
     else if (key == "multi_rate") c.multi_rate = integer_of(node, key);
     else if (key == "ballistic_jumps") c.ballistic_jumps = bool_of(node, key);
+    else if (key == "resolved_steps") c.resolved_steps = integer_of(node, key);
     else if (key == "no_shot_shot") c.no_shot_shot = bool_of(node, key);
     else if (key == "out") c.out = string_of(node, key);
     else if (key == "target_stl") c.target_stl = string_of(node, key);
@@ -216,6 +219,9 @@ inline void validate(const Config& c) {
   if (c.multi_rate != 0)
     require_in("multi_rate", c.multi_rate, std::int64_t(2), bound::closed, std::int64_t(100000),
                bound::closed);
+  if (c.resolved_steps != 0)  // 0: every shot-target contact sampled by dt
+    require_in("resolved_steps", c.resolved_steps, std::int64_t(8), bound::closed,
+               std::int64_t(100000), bound::closed);
 }
 
 /// The scene flags on a CLI11 app, and the config they resolve to.
@@ -254,6 +260,11 @@ public:
                      "multi-rate stepping without ballistic jumps: the active shots take every "
                      "fine step of a macro step, even out of reach of everything"),
         [](Config& c, const Config& f) { c.ballistic_jumps = f.ballistic_jumps; });
+    add(app.add_option("--resolved-steps", f.resolved_steps,
+                       "steps per elastic contact duration of a resolved shot-target contact "
+                       "(0 = every contact sampled by dt, as EDEM and LIGGGHTS do; else "
+                       "8..100000; fewer: faster, same CoR, cruder peak force)"),
+        [](Config& c, const Config& f) { c.resolved_steps = f.resolved_steps; });
     add(app.add_flag("--no-shot-shot", f.no_shot_shot, "no shot-shot contacts"),
         [](Config& c, const Config& f) { c.no_shot_shot = f.no_shot_shot; });
     add(app.add_option("--out", f.out, out_help), [](Config& c, const Config& f) { c.out = f.out; });
@@ -348,6 +359,7 @@ inline Scene build_scene(const Config& c) {
   settings.shot_limit = std::size_t(c.shots);
   settings.multi_rate.substeps = int(c.multi_rate);
   settings.multi_rate.ballistic_jumps = c.ballistic_jumps;
+  settings.resolved_steps_per_contact = int(c.resolved_steps);
   settings.influence_radius = c.shot_diameter;  // the paper's: one shot diameter
   // Around the nozzle exit: 2 mm (3.4 paper shot diameters), at least two shot diameters.
   const double margin = 0.5 * c.nozzle_diameter + std::max(2e-3, 2 * c.shot_diameter);
@@ -433,6 +445,7 @@ inline nlohmann::json settings_json(const Config& c, const Scene& scene) {
           {"seed", c.seed},
           {"multi_rate", c.multi_rate},
           {"ballistic_jumps", c.ballistic_jumps},
+          {"resolved_steps", c.resolved_steps},
           {"no_shot_shot", c.no_shot_shot},
           {"gravity", false},
           {"contact_law", "Hertz-Mindlin, exact-restitution damping"},

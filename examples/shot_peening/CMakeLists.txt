@@ -48,6 +48,18 @@ if(PEENDEM_BUILD_TESTS)
   set_tests_properties(examples.shot_peening_jumps_not_bool PROPERTIES
     PASS_REGULAR_EXPRESSION "ballistic_jumps: expected true or false, got integer")
 endif()
+# Resolved shot-target contacts take a chosen number of steps (flag and TOML key, 0 = off), the
+# summary says so, and a count below 8 is refused with the key's name and range.
+if(PEENDEM_BUILD_TESTS)
+  add_test(NAME examples.shot_peening_resolved_steps
+           COMMAND shot_peening --shots 50 --resolved-steps 16 --json)
+  set_tests_properties(examples.shot_peening_resolved_steps PROPERTIES
+    PASS_REGULAR_EXPRESSION "\"resolved_steps\":16,")
+  add_test(NAME examples.shot_peening_resolved_steps_range
+           COMMAND shot_peening --shots 5 --resolved-steps 4)
+  set_tests_properties(examples.shot_peening_resolved_steps_range PROPERTIES
+    PASS_REGULAR_EXPRESSION "resolved_steps = 4 is outside the allowed range \\[8, 100000\\]")
+endif()
 # --out DIR --plots: coverage.csv, the coverage map and the gnuplot PNGs; the angle study script.
 if(PEENDEM_BUILD_TESTS)
   add_test(NAME examples.shot_peening_plots
