@@ -32,6 +32,7 @@ namespace peendem_examples {
 /// What one scene run yields (the JSON summary's figures, plus the files --out/--plots write).
 struct SceneResults {
   std::size_t shots_emitted = 0, shot_target = 0, shot_shot = 0;
+  std::size_t resolved_target_impacts = 0, aborted_resolved_contacts = 0;
   double energy_target = 0, energy_shot = 0, mean_speed = 0, mean_normal_speed = 0;
   double retained_fraction = 0, simulated_seconds = 0, wall_seconds = 0;
   std::uint64_t particle_steps = 0, steps = 0;
@@ -133,6 +134,8 @@ SceneResults run_scene(const Config& c, const Scene& scene, Restitution restitut
   r.shots_emitted = sim.shots_emitted();
   r.shot_target = counts.shot_target;
   r.shot_shot = counts.shot_shot;
+  r.resolved_target_impacts = sim.resolved_target_impacts();
+  r.aborted_resolved_contacts = sim.aborted_resolved_contacts();
   r.energy_target = energy.shot_target;
   r.energy_shot = energy.shot_shot;
   r.mean_speed = speeds.mean_impact_speed();
@@ -176,6 +179,10 @@ inline nlohmann::json summary_json(const Config& c, const Scene& scene, const Sc
   j["shots_emitted"] = r.shots_emitted;
   j["shot_target_collisions"] = r.shot_target;
   j["shot_shot_collisions"] = r.shot_shot;
+  // Shot-target contacts integrated from the touch (--resolved-steps), and those handed back to
+  // dt-sampling because another shot came within reach.
+  j["resolved_target_impacts"] = r.resolved_target_impacts;
+  j["aborted_resolved_contacts"] = r.aborted_resolved_contacts;
   j["energy_loss_shot_target_J"] = r.energy_target;
   j["energy_loss_shot_shot_J"] = r.energy_shot;
   j["mean_impact_velocity_m_s"] = r.mean_speed;  // NaN (no impact) is written as null

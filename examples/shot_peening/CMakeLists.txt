@@ -49,12 +49,17 @@ if(PEENDEM_BUILD_TESTS)
     PASS_REGULAR_EXPRESSION "ballistic_jumps: expected true or false, got integer")
 endif()
 # Resolved shot-target contacts take a chosen number of steps (flag and TOML key, 0 = off), the
-# summary says so, and a count below 8 is refused with the key's name and range.
+# summary says so and counts them (none with 0), and a count below 8 is refused with the key's
+# name and range.
 if(PEENDEM_BUILD_TESTS)
   add_test(NAME examples.shot_peening_resolved_steps
            COMMAND shot_peening --shots 50 --resolved-steps 16 --json)
   set_tests_properties(examples.shot_peening_resolved_steps PROPERTIES
-    PASS_REGULAR_EXPRESSION "\"resolved_steps\":16,")
+    PASS_REGULAR_EXPRESSION "\"resolved_target_impacts\":[1-9][0-9]*,.*\"resolved_steps\":16,")
+  add_test(NAME examples.shot_peening_resolved_steps_off
+           COMMAND shot_peening --shots 50 --resolved-steps 0 --json)
+  set_tests_properties(examples.shot_peening_resolved_steps_off PROPERTIES
+    PASS_REGULAR_EXPRESSION "\"resolved_target_impacts\":0,.*\"resolved_steps\":0,")
   add_test(NAME examples.shot_peening_resolved_steps_range
            COMMAND shot_peening --shots 5 --resolved-steps 4)
   set_tests_properties(examples.shot_peening_resolved_steps_range PROPERTIES
