@@ -81,6 +81,17 @@ std::map<std::uint64_t, V3> velocities_by_id(const Sim& sim) {
   return velocity;
 }
 
+/// Every shot of `fixed` has the same velocity in `other`, to 1e-9 of 100 m/s (the same shots).
+void check_same_velocities(const std::map<std::uint64_t, V3>& other,
+                           const std::map<std::uint64_t, V3>& fixed) {
+  REQUIRE(other.size() == fixed.size());
+  for (const auto& entry : fixed) {
+    const std::uint64_t id = entry.first;  // (clang 14 cannot capture a structured binding)
+    CAPTURE(id);
+    CHECK((other.at(id) - entry.second).norm() <= 1e-9 * 100);
+  }
+}
+
 }  // namespace
 
 TEST_CASE("a free stream: the same impacts as fixed stepping, at the emitted velocity") {
@@ -142,10 +153,8 @@ TEST_CASE("ballistic jumps stop before a touch inside a macro step, and skip a n
   const auto [jumped, jumped_steps] = run(64, true);
   REQUIRE(fixed.size() == 4);
   CHECK(fixed.at(0).x() < 0);  // the first pair rebounded
-  for (std::uint64_t id : {0, 1, 2, 3}) {
-    CHECK((jumped.at(id) - fixed.at(id)).norm() <= 1e-9 * 100);
-    CHECK((stepped.at(id) - fixed.at(id)).norm() <= 1e-9 * 100);
-  }
+  check_same_velocities(jumped, fixed);
+  check_same_velocities(stepped, fixed);
   CHECK(fixed.at(2) == V3(100, 0, 0));  // the near miss flew on untouched
   CHECK(jumped_steps < stepped_steps);
 }
@@ -166,9 +175,8 @@ TEST_CASE("a collision many macro steps ahead has the outcome of fixed stepping"
   };
   const auto fixed = run(0), multi = run(64);
   REQUIRE(fixed.size() == 2);
-  REQUIRE(multi.size() == 2);
   CHECK(fixed.at(1).x() > 10);  // the resting shot was struck
-  for (std::uint64_t id : {0, 1}) CHECK((multi.at(id) - fixed.at(id)).norm() <= 1e-9 * 100);
+  check_same_velocities(multi, fixed);
 }
 
 TEST_CASE("with many shots active a collision far ahead still has the outcome of fixed steps") {
@@ -192,12 +200,8 @@ TEST_CASE("with many shots active a collision far ahead still has the outcome of
   };
   const auto fixed = run(0), multi = run(64);
   REQUIRE(fixed.size() == 38);
-  REQUIRE(multi.size() == 38);
   CHECK(fixed.at(1).x() > 10);  // the resting shot was struck
-  for (std::uint64_t id = 0; id < 38; ++id) {
-    CAPTURE(id);
-    CHECK((multi.at(id) - fixed.at(id)).norm() <= 1e-9 * 100);
-  }
+  check_same_velocities(multi, fixed);
 }
 
 TEST_CASE("shots freed while many were active still find their collision many steps ahead") {
@@ -225,12 +229,8 @@ TEST_CASE("shots freed while many were active still find their collision many st
   };
   const auto fixed = run(0), multi = run(64);
   REQUIRE(fixed.size() == 36);
-  REQUIRE(multi.size() == 36);
   CHECK(fixed.at(0).x() < 10);  // the converging pair collided
-  for (std::uint64_t id = 0; id < 36; ++id) {
-    CAPTURE(id);
-    CHECK((multi.at(id) - fixed.at(id)).norm() <= 1e-9 * 100);
-  }
+  check_same_velocities(multi, fixed);
 }
 
 TEST_CASE("a row struck within one macro step passes the blow on as with fixed stepping") {
@@ -255,12 +255,7 @@ TEST_CASE("a row struck within one macro step passes the blow on as with fixed s
   CHECK(fixed.at(5).x() > 10);  // the last of the row was struck
   for (const int substeps : {32, 64}) {
     CAPTURE(substeps);
-    const auto multi = run(substeps);
-    REQUIRE(multi.size() == 6);
-    for (std::uint64_t id = 0; id < 6; ++id) {
-      CAPTURE(id);
-      CHECK((multi.at(id) - fixed.at(id)).norm() <= 1e-9 * 100);
-    }
+    check_same_velocities(run(substeps), fixed);
   }
 }
 
@@ -288,12 +283,7 @@ TEST_CASE("pairs closing head-on from every phase collide as with fixed stepping
   for (std::uint64_t id = 0; id < 20; id += 2) CHECK(fixed.at(id).x() < -10);  // rebounded
   for (const int substeps : {16, 32, 64}) {
     CAPTURE(substeps);
-    const auto multi = run(substeps);
-    REQUIRE(multi.size() == 20);
-    for (std::uint64_t id = 0; id < 20; ++id) {
-      CAPTURE(id);
-      CHECK((multi.at(id) - fixed.at(id)).norm() <= 1e-9 * 100);
-    }
+    check_same_velocities(run(substeps), fixed);
   }
 }
 
