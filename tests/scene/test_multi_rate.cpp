@@ -159,21 +159,32 @@ TEST_CASE("ballistic jumps stop before a touch inside a macro step, and skip a n
   CHECK(jumped_steps < stepped_steps);
 }
 
+namespace {
+
+/// A shot at 100 m/s runs into a resting one 3 mm away, far above the target (one macro step
+/// of 64 fine steps is 0.4 mm of its flight), with `others` in the scene besides: the one
+/// shot-shot collision in 60 us, every shot's velocity then, and the shots active at the end.
+struct CollisionAhead {
+  std::map<std::uint64_t, V3> velocity;
+  std::size_t active;
+};
+CollisionAhead collision_ahead(int substeps,
+                               const std::vector<ScheduledShot<double>>& others = {}) {
+  std::vector<ScheduledShot<double>> shots{shot_at(V3(0, 0, 5e-3), V3(100, 0, 0)),
+                                           shot_at(V3(3e-3, 1e-4, 5e-3), V3::Zero())};
+  shots.insert(shots.end(), others.begin(), others.end());
+  auto s = nozzle_settings(shots.size(), substeps);
+  Simulation sim(s, HertzMindlinExact{}, FixedRestitution<double>(0.4), AllPairs{},
+                 ShotList<double>(std::move(shots)), CollisionCounter{});
+  sim.run({.simulated_time = 60e-6});
+  REQUIRE(sim.observer<CollisionCounter>().shot_shot == 1);
+  return {velocities_by_id(sim), sim.particles().size()};
+}
+
+}  // namespace
+
 TEST_CASE("a collision many macro steps ahead has the outcome of fixed stepping") {
-  // A shot at 100 m/s runs into a resting one 3 mm away, far above the target; one macro step
-  // (64 fine steps) is 0.4 mm of its flight.
-  const auto run = [](int substeps) {
-    ShotList<double> list({shot_at(V3(0, 0, 5e-3), V3(100, 0, 0)),
-                           shot_at(V3(3e-3, 1e-4, 5e-3), V3::Zero())});
-    auto s = nozzle_settings(2, substeps);
-    s.shot_limit = 2;
-    Simulation sim(s, HertzMindlinExact{}, FixedRestitution<double>(0.4), AllPairs{},
-                   std::move(list), CollisionCounter{});
-    sim.run({.simulated_time = 60e-6});
-    REQUIRE(sim.observer<CollisionCounter>().shot_shot == 1);
-    return velocities_by_id(sim);
-  };
-  const auto fixed = run(0), multi = run(64);
+  const auto fixed = collision_ahead(0).velocity, multi = collision_ahead(64).velocity;
   REQUIRE(fixed.size() == 2);
   CHECK(fixed.at(1).x() > 10);  // the resting shot was struck
   check_same_velocities(multi, fixed);
@@ -183,22 +194,15 @@ TEST_CASE("with many shots active a collision far ahead still has the outcome of
   // The collision of the test above, with 36 shots resting 1 um above the target (each active
   // by its gap at every macro step): more than certificate_active_limit shots are active, so
   // the scene's sweep of all pairs classifies them, not the free shots' certificates.
-  const auto run = [](int substeps) {
-    std::vector<ScheduledShot<double>> shots{shot_at(V3(0, 0, 5e-3), V3(100, 0, 0)),
-                                             shot_at(V3(3e-3, 1e-4, 5e-3), V3::Zero())};
-    for (int k = 0; k < 36; ++k)
-      shots.push_back(shot_at(V3(-6e-3 + 2e-3 * (k % 6), -6e-3 + 2e-3 * (k / 6),
+  std::vector<ScheduledShot<double>> resting;
+  for (int k = 0; k < 36; ++k)
+    resting.push_back(shot_at(V3(-6e-3 + 2e-3 * (k % 6), -6e-3 + 2e-3 * (k / 6),
                                  shot_radius + 1e-6),
                               V3::Zero()));
-    auto s = nozzle_settings(shots.size(), substeps);
-    Simulation sim(s, HertzMindlinExact{}, FixedRestitution<double>(0.4), AllPairs{},
-                   ShotList<double>(std::move(shots)), CollisionCounter{});
-    sim.run({.simulated_time = 60e-6});
-    REQUIRE(sim.observer<CollisionCounter>().shot_shot == 1);
-    if (substeps > 0) CHECK(sim.particles().size() >= 36);  // the resting shots are active
-    return velocities_by_id(sim);
-  };
-  const auto fixed = run(0), multi = run(64);
+  const auto fixed = collision_ahead(0, resting).velocity;
+  const CollisionAhead multi_run = collision_ahead(64, resting);
+  CHECK(multi_run.active >= 36);  // the resting shots are active
+  const auto& multi = multi_run.velocity;
   REQUIRE(fixed.size() == 38);
   CHECK(fixed.at(1).x() > 10);  // the resting shot was struck
   check_same_velocities(multi, fixed);
