@@ -23,6 +23,7 @@
 #include <limits>
 #include <optional>
 #include <string>
+#include <type_traits>
 
 #include "peendem/contact/contact_law.hpp"
 #include "peendem/core/effective.hpp"
@@ -116,98 +117,120 @@ struct NoSamples {
 
 namespace detail {
 
-template <class T, class Law>
+struct NoSecondBody {};
+
+/// One impact in progress: its constants (law, coefficients, wall, gravity) and the state a
+/// step advances. `two`: body b is a sphere; otherwise a flat wall of infinite mass, known at
+/// compile time so that the wall's steps carry no second body. A sample between two steps is
+/// a step of a copy of the state alone.
+template <class T, class Law, bool two>
 class ImpactPair {
 public:
   using Vector3 = Eigen::Matrix<T, 3, 1>;
-  ImpactPair(const Law& law, const ImpactSetup<T>& s, int steps_for_map)
-      : law_(law), s_(s), a_(s.shot), b_(s.other.value_or(Body<T>{})) {
-    coeff_ = law.coefficients(s.pair, s.normal_restitution, s.tangential_restitution,
-                              s.friction, steps_for_map);
-  }
-  Body<T>& a() { return a_; }
-  Body<T>& b() { return b_; }
-  bool wall() const { return !s_.other; }
+  using SecondBody = std::conditional_t<two, Body<T>, NoSecondBody>;
+  using SecondTorque = std::conditional_t<two, Vector3, NoSecondBody>;
 
   struct Sample {
     double overlap, normal_force, approach;
   };
+  struct State {
+    Body<T> a;
+    [[no_unique_address]] SecondBody b;
+    typename Law::template History<T> history{};
+    Vector3 fa, ta;
+    [[no_unique_address]] SecondTorque tb;
+    Sample last{};
+  };
 
-  /// Geometry of the pair now: overlap, normal (from b to a), arms.
-  void geometry(T& overlap, Vector3& n, T& arm_a, T& arm_b) const {
-    if (wall()) {
-      n = s_.wall_normal;
-      overlap = a_.radius - (a_.position - s_.wall_point).dot(n);
-      arm_a = a_.radius - overlap / 2;  // the contact plane halves the overlap, as between spheres
+  ImpactPair(const Law& law, const ImpactSetup<T>& s, int steps_for_map)
+      : law_(law), wall_normal_(s.wall_normal), wall_point_(s.wall_point), gravity_(s.gravity) {
+    coeff_ = law.coefficients(s.pair, s.normal_restitution, s.tangential_restitution,
+                              s.friction, steps_for_map);
+    state_.a = s.shot;
+    if constexpr (two) state_.b = *s.other;
+    reset_contact(state_);
+  }
+  State& state() { return state_; }
+
+  /// Geometry of the pair in state s: overlap, normal (from b to a), arms.
+  void geometry(const State& s, T& overlap, Vector3& n, T& arm_a, T& arm_b) const {
+    if constexpr (!two) {
+      n = wall_normal_;
+      overlap = s.a.radius - (s.a.position - wall_point_).dot(n);
+      arm_a = s.a.radius - overlap / 2;  // the contact plane halves the overlap, as between spheres
       arm_b = 0;
     } else {
-      const Vector3 d = a_.position - b_.position;
+      const Vector3 d = s.a.position - s.b.position;
       const T dist = d.norm();
       n = dist > T(0) ? Vector3(d / dist) : Vector3::UnitZ();
-      overlap = a_.radius + b_.radius - dist;
-      arm_a = a_.radius - overlap / 2;
-      arm_b = b_.radius - overlap / 2;
+      overlap = s.a.radius + s.b.radius - dist;
+      arm_a = s.a.radius - overlap / 2;
+      arm_b = s.b.radius - overlap / 2;
     }
   }
 
-  Vector3 relative_velocity() const { return wall() ? a_.velocity : Vector3(a_.velocity - b_.velocity); }
+  static Vector3 relative_velocity(const State& s) {
+    if constexpr (two) return Vector3(s.a.velocity - s.b.velocity);
+    else return s.a.velocity;
+  }
 
-  /// One kick-drift-kick step of size h; returns the contact's state after it.
-  Sample step(T h) {
-    kick(h / 2);
-    a_.position += h * a_.velocity;
-    if (!wall()) b_.position += h * b_.velocity;
-    force(h);
-    kick(h / 2);
-    return last_;
+  /// One kick-drift-kick step of size h of state s; returns the contact's state after it.
+  /// Flattened: in a large translation unit (a whole scene) the compiler would otherwise keep
+  /// the contact law a call away, at ~40 % more instructions per step (callgrind).
+  [[gnu::flatten]] Sample advance(State& s, T h) const {
+    kick(s, h / 2);
+    s.a.position += h * s.a.velocity;
+    if constexpr (two) s.b.position += h * s.b.velocity;
+    force(s, h);
+    kick(s, h / 2);
+    return s.last;
   }
+  Sample step(T h) { return advance(state_, h); }
   void drift(T t) {
-    a_.position += t * a_.velocity;
-    if (!wall()) b_.position += t * b_.velocity;
-  }
-  void reset_contact() {
-    history_ = {};
-    fa_.setZero(), ta_.setZero(), tb_.setZero();
+    state_.a.position += t * state_.a.velocity;
+    if constexpr (two) state_.b.position += t * state_.b.velocity;
   }
 
 private:
-  void kick(T h) {
-    a_.velocity += h / a_.mass * fa_ + h * s_.gravity;
-    a_.angular_velocity += h * a_.inverse_inertia * ta_;
-    if (!wall()) {
-      b_.velocity += -(h / b_.mass) * fa_ + h * s_.gravity;
-      b_.angular_velocity += h * b_.inverse_inertia * tb_;
+  static void reset_contact(State& s) {
+    s.history = {};
+    s.fa.setZero(), s.ta.setZero();
+    if constexpr (two) s.tb.setZero();
+  }
+  void kick(State& s, T h) const {
+    s.a.velocity += h / s.a.mass * s.fa + h * gravity_;
+    s.a.angular_velocity += h * s.a.inverse_inertia * s.ta;
+    if constexpr (two) {
+      s.b.velocity += -(h / s.b.mass) * s.fa + h * gravity_;
+      s.b.angular_velocity += h * s.b.inverse_inertia * s.tb;
     }
   }
-  void force(T h) {
+  void force(State& s, T h) const {
     T overlap, arm_a, arm_b;
     Vector3 n;
-    geometry(overlap, n, arm_a, arm_b);
-    Vector3 vrel = relative_velocity() - (arm_a * a_.angular_velocity).cross(n);
-    if (!wall()) vrel -= (arm_b * b_.angular_velocity).cross(n);
+    geometry(s, overlap, n, arm_a, arm_b);
+    Vector3 vrel = relative_velocity(s) - (arm_a * s.a.angular_velocity).cross(n);
+    if constexpr (two) vrel -= (arm_b * s.b.angular_velocity).cross(n);
     const T approach = -vrel.dot(n);
     if (overlap <= T(0)) {
-      reset_contact();
-      last_ = {double(overlap), 0.0, double(approach)};
+      reset_contact(s);
+      s.last = {double(overlap), 0.0, double(approach)};
       return;
     }
     ContactKinematics<T> kin{overlap, {n.x(), n.y(), n.z()}, {vrel.x(), vrel.y(), vrel.z()}};
-    const auto f = law_.evaluate(coeff_, kin, history_, h);
-    fa_ = Vector3(f.total.x, f.total.y, f.total.z);
+    const auto f = law_.evaluate(coeff_, kin, s.history, h);
+    s.fa = Vector3(f.total.x, f.total.y, f.total.z);
     const Vector3 ft(f.tangential.x, f.tangential.y, f.tangential.z);
     const Vector3 nxft = n.cross(ft);
-    ta_ = -arm_a * nxft;
-    tb_ = -arm_b * nxft;
-    last_ = {double(overlap), double(f.normal_force), double(approach)};
+    s.ta = -arm_a * nxft;
+    if constexpr (two) s.tb = -arm_b * nxft;
+    s.last = {double(overlap), double(f.normal_force), double(approach)};
   }
 
   const Law& law_;
-  ImpactSetup<T> s_;
-  Body<T> a_, b_;
   ContactCoefficients<T> coeff_{};
-  typename Law::template History<T> history_{};
-  Vector3 fa_ = Vector3::Zero(), ta_ = Vector3::Zero(), tb_ = Vector3::Zero();
-  Sample last_{};
+  Vector3 wall_normal_, wall_point_, gravity_;
+  State state_;
 };
 
 /// Vertex of the parabola through three equally spaced samples (refines a sampled maximum).
@@ -217,6 +240,11 @@ inline double parabolic_peak(double ym, double y0, double yp) {
   const double shift = 0.5 * (ym - yp) / curvature;
   return y0 - 0.25 * (ym - yp) * shift;
 }
+
+template <bool two, class T, class Law, class Stepping, class OnSample>
+ImpactResult<T> integrate_impact(const Law& law, const ImpactSetup<T>& setup, Stepping stepping,
+                                 double first_sample, double sample_interval,
+                                 OnSample& on_sample);
 
 }  // namespace detail
 
@@ -239,6 +267,19 @@ ImpactResult<T> simulate_impact(const Law& law, const ImpactSetup<T>& setup, Ste
 template <class T, class Law, class Stepping, class OnSample>
 ImpactResult<T> simulate_impact(const Law& law, const ImpactSetup<T>& setup, Stepping stepping,
                                 double first_sample, double sample_interval, OnSample&& on_sample) {
+  if (setup.other)
+    return detail::integrate_impact<true>(law, setup, stepping, first_sample, sample_interval,
+                                          on_sample);
+  return detail::integrate_impact<false>(law, setup, stepping, first_sample, sample_interval,
+                                         on_sample);
+}
+
+namespace detail {
+
+template <bool two, class T, class Law, class Stepping, class OnSample>
+ImpactResult<T> integrate_impact(const Law& law, const ImpactSetup<T>& setup, Stepping stepping,
+                                 double first_sample, double sample_interval,
+                                 OnSample& on_sample) {
   using Vector3 = Eigen::Matrix<T, 3, 1>;
   constexpr bool resolved = std::is_same_v<Stepping, ResolvedContact>;
 
@@ -272,7 +313,7 @@ ImpactResult<T> simulate_impact(const Law& law, const ImpactSetup<T>& setup, Ste
     require_in("touch_phase", stepping.touch_phase, 0.0, bound::closed, 1.0, bound::open);
   }
 
-  detail::ImpactPair<T, Law> pair(law, setup, steps_for_map);
+  ImpactPair<T, Law, two> pair(law, setup, steps_for_map);
   ImpactResult<T> r;
   r.kinetic_energy_in = setup.shot.kinetic_energy() + (setup.other ? setup.other->kinetic_energy() : 0);
   r.contact_dt = double(h);
@@ -291,10 +332,11 @@ ImpactResult<T> simulate_impact(const Law& law, const ImpactSetup<T>& setup, Ste
   for (; k < max_steps; ++k) {
     // Samples that fall inside this step: a copy advanced by the fraction of the step.
     while (next_sample < (k + 1) * double(h) - double(lead)) {
-      auto copy = pair;
+      auto copy = pair.state();
       const double into_step = next_sample - (k * double(h) - double(lead));
-      if (into_step > 0) copy.step(T(into_step));
-      on_sample(copy.a(), copy.wall() ? std::optional<Body<T>>{} : std::optional<Body<T>>(copy.b()));
+      if (into_step > 0) pair.advance(copy, T(into_step));
+      if constexpr (two) on_sample(copy.a, std::optional<Body<T>>(copy.b));
+      else on_sample(copy.a, std::optional<Body<T>>{});
       next_sample += sample_interval;
     }
     const auto s = pair.step(h);
@@ -305,11 +347,11 @@ ImpactResult<T> simulate_impact(const Law& law, const ImpactSetup<T>& setup, Ste
     // Refine the sampled maxima when the sample before was the largest so far.
     if (k >= 1 && prev_force >= peak_force && prev_force >= s.normal_force) {
       peak_force = prev_force;
-      peak_force_refined = detail::parabolic_peak(prev2_force, prev_force, s.normal_force);
+      peak_force_refined = parabolic_peak(prev2_force, prev_force, s.normal_force);
     }
     if (k >= 1 && prev_overlap >= peak_overlap && prev_overlap >= s.overlap) {
       peak_overlap = prev_overlap;
-      peak_overlap_refined = detail::parabolic_peak(prev2_overlap, prev_overlap, s.overlap);
+      peak_overlap_refined = parabolic_peak(prev2_overlap, prev_overlap, s.overlap);
     }
     const bool ended = in_contact && s.approach < 0 &&
                        (s.overlap <= 0 || (law.damping.no_tension && s.normal_force <= 0));
@@ -332,12 +374,13 @@ ImpactResult<T> simulate_impact(const Law& law, const ImpactSetup<T>& setup, Ste
   r.peak_normal_force = std::max(peak_force, peak_force_refined);
   r.max_overlap = std::max(peak_overlap, peak_overlap_refined);
   r.contact_duration = end_time;
-  const Vector3 v_out = pair.wall() ? pair.a().velocity : Vector3(pair.a().velocity - pair.b().velocity);
+  const auto& end = pair.state();
+  const Vector3 v_out = pair.relative_velocity(end);
   // Between two spheres the line of centres turns during an oblique contact: the rebound is
   // measured along the normal at separation, the incoming speed along the normal at the touch.
   Vector3 n_end;
   T overlap_end, arm_a, arm_b;
-  pair.geometry(overlap_end, n_end, arm_a, arm_b);
+  pair.geometry(end, overlap_end, n_end, arm_a, arm_b);
   const T vn_out = v_out.dot(n_end);
   r.cor_normal = double(vn_out / vn_in);
   const T vt_norm = vt_in.norm();
@@ -345,14 +388,18 @@ ImpactResult<T> simulate_impact(const Law& law, const ImpactSetup<T>& setup, Ste
   // No incoming tangential speed (normal incidence): the tangential CoR is undefined (NaN).
   r.cor_tangential = vt_norm > T(1e-9) * vn_in ? double((v_out - vn_out * n_end).dot(t_in) / vt_norm)
                                                : std::numeric_limits<double>::quiet_NaN();
-  r.rebound_velocity = pair.a().velocity;
-  r.rebound_angular_velocity = pair.a().angular_velocity;
-  r.kinetic_energy_out = pair.a().kinetic_energy() + (pair.wall() ? 0 : pair.b().kinetic_energy());
-  r.shot_after = pair.a();
-  if (!pair.wall()) r.other_after = pair.b();
+  r.rebound_velocity = end.a.velocity;
+  r.rebound_angular_velocity = end.a.angular_velocity;
+  T kinetic_energy_out = end.a.kinetic_energy();
+  if constexpr (two) kinetic_energy_out += end.b.kinetic_energy();
+  r.kinetic_energy_out = kinetic_energy_out;
+  r.shot_after = end.a;
+  if constexpr (two) r.other_after = end.b;
   r.elapsed = (k + 1) * double(h) - double(lead);
   return r;
 }
+
+}  // namespace detail
 
 /// The shot (and partner) placed at the touch for an impact at `speed` with angle of attack
 /// `angle_deg` (90 = normal), against a wall (other absent) or an identical-material sphere
