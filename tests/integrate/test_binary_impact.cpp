@@ -1,11 +1,14 @@
 // One impact, integrated: elastic Hertz closed forms, energy, exact restitution at the paper's
 // step, Tsuji's behaviour, oblique impacts with friction (rigid-body impulse law, Chung & Ooi
-// tests 5 and 7), and stiff or extreme cases.
+// tests 5 and 7), stiff or extreme cases, and the samples a host solver takes between steps.
 #include <doctest/doctest.h>
 
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <optional>
+#include <utility>
+#include <vector>
 
 #include "peendem/peendem.hpp"
 
@@ -39,6 +42,21 @@ ImpactResult<double> impact(const Case& c, const Law& law, Stepping stepping, do
 }
 
 double relative_error(double value, double reference) { return std::abs(value / reference - 1); }
+
+/// The normal Hertz impact m* d'' = -k d^(3/2), d(0) = 0, d'(0) = v, by fine velocity Verlet:
+/// the overlap and its rate at time t (the test's own reference).
+std::pair<double, double> hertz_overlap_at(double t, double k, double effective_mass, double v) {
+  const int steps = 20000;
+  const double h = t / steps;
+  double d = 0, rate = v, a = 0;
+  for (int i = 0; i < steps; ++i) {
+    rate += 0.5 * h * a;
+    d += h * rate;
+    a = d > 0 ? -k * d * std::sqrt(d) / effective_mass : 0.0;
+    rate += 0.5 * h * a;
+  }
+  return {d, rate};
+}
 
 }  // namespace
 
@@ -267,4 +285,48 @@ TEST_CASE("impact setup validation names the parameter") {
                        doctest::Contains("friction"), peendem::invalid_argument);
   CHECK_THROWS_WITH_AS(impact(c, HertzExact{}, ResolvedContact{2}, 100.0, 90, 0.4, 0.4),
                        doctest::Contains("steps_per_contact"), peendem::invalid_argument);
+}
+
+TEST_CASE("samples between contact steps lie on the Hertz trajectory and leave the contact as it is") {
+  // The samples are what a host solver sees at its own step boundaries during a resolved
+  // contact: each must be the contact's state at its time, and taking them must not disturb
+  // the contact.
+  for (const auto& c : {paper_shot_on_plane(), paper_shot_pair()}) {
+    const bool pair = c.other.has_value();
+    CAPTURE(pair);
+    const double v = 50;
+    const auto setup = impact_at_touch(c.shot, c.other, c.pair, v, 90, 1, 1, 0);
+    const auto hz = hertz_impact(c.pair, v);
+    const double first = 0.11 * hz.contact_duration, interval = hz.contact_duration / 7.3;
+    std::vector<std::pair<Body<double>, std::optional<Body<double>>>> samples;
+    const auto r = simulate_impact(HertzElastic{}, setup, ResolvedContact{64}, first, interval,
+                                   [&](const Body<double>& a, const std::optional<Body<double>>& b) {
+                                     samples.emplace_back(a, b);
+                                   });
+    const auto undisturbed = simulate_impact(HertzElastic{}, setup, ResolvedContact{64});
+    CHECK(r.shot_after.position == undisturbed.shot_after.position);
+    CHECK(r.shot_after.velocity == undisturbed.shot_after.velocity);
+    CHECK(r.elapsed == undisturbed.elapsed);
+    // One sample per interval tick before the contact's end.
+    CHECK(samples.size() == std::size_t(std::ceil((r.elapsed - first) / interval)));
+    REQUIRE(samples.size() >= 7);
+
+    const double k = hertz_stiffness(c.pair), m = c.pair.effective_mass;
+    for (std::size_t j = 0; j < samples.size(); ++j) {
+      CAPTURE(j);
+      const auto& [a, b] = samples[j];
+      REQUIRE(b.has_value() == pair);
+      // The line of centres is z: the overlap and its rate from the bodies.
+      const double overlap = pair ? 2 * c.shot.radius - (a.position - b->position).norm()
+                                  : c.shot.radius - a.position.z();
+      const double rate = pair ? b->velocity.z() - a.velocity.z() : -a.velocity.z();
+      const auto [d, d_rate] = hertz_overlap_at(first + double(j) * interval, k, m, v);
+      CHECK(std::abs(overlap - d) < 1e-3 * hz.max_overlap);
+      CHECK(std::abs(rate - d_rate) < 1e-3 * v);
+      if (pair) {  // momentum: each kick gives the two bodies opposite impulses
+        const Vec p = a.mass * a.velocity + b->mass * b->velocity;
+        CHECK(p.norm() < 1e-12 * c.shot.mass * v);
+      }
+    }
+  }
 }
