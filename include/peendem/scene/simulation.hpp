@@ -1237,6 +1237,10 @@ private:
   /// Fine steps the active shots may fly ballistically from now, at most `most`: none while a
   /// contact is open or a pending shot is due, else up to two steps before the earliest time
   /// any of them could touch the target or another of them (integrate/multi_rate.hpp).
+  ///
+  /// The shot or pair whose touch ruled the last jump out is tested first (while the particle
+  /// set is the same): it usually rules the next one out alone, and any one term that does
+  /// decides the answer (0), so the answer is the one a test of all of them gives.
   std::uint64_t ballistic_jump_steps(std::uint64_t most) const {
     const std::size_t n = store_.size();
     if (n > ballistic_jump_shot_limit || !target_.empty() || !resolved_.empty() ||
@@ -1249,38 +1253,67 @@ private:
     const auto whole_steps = [&] { return std::floor(horizon / dt) - T(2); };  // (or fewer)
     const auto ruled_out = [&] { return !(whole_steps() >= T(2)); };
     for (const PendingShot& p : pending_) horizon = std::min(horizon, p.emission_time - time_);
+    if (ruled_out()) return 0;
     const T g = settings_.gravity.norm();
     const T margin_fraction = settings_.multi_rate.gap_margin_fraction_of_radius;
-    std::visit(
-        [&](const auto& wall) {
-          using Wall = std::decay_t<decltype(wall)>;
-          for (std::size_t i = 0; i < n && !ruled_out(); ++i) {
+    // The earliest time shot i could touch the target.
+    const auto target_term = [&](std::size_t i) {
+      return std::visit(
+          [&](const auto& wall) {
+            using Wall = std::decay_t<decltype(wall)>;
             const Vector3 x = store_.position[i], v = store_.velocity[i];
             const T margin = margin_fraction * store_.radius(i);
             if constexpr (std::is_same_v<Wall, Plane<T>> || std::is_same_v<Wall, Box<T>>) {
               // The distance along a straight path to a convex body stays above its tangent;
               // gravity bends the path by g t^2 / 2 at most.
               const WallContact<T> c = wall.contact(x, store_.radius(i));
-              horizon = std::min(horizon, time_to_close(-c.overlap, -v.dot(c.normal), g, margin));
+              return time_to_close(-c.overlap, -v.dot(c.normal), g, margin);
             } else {
-              horizon = std::min(
-                  horizon, time_to_close(wall_gap(wall, x, store_.radius(i)), v.norm(), g, margin));
+              return time_to_close(wall_gap(wall, x, store_.radius(i)), v.norm(), g, margin);
             }
-          }
-        },
-        settings_.target);
+          },
+          settings_.target);
+    };
+    // The earliest time shots i and j could touch.
+    const auto pair_term = [&](std::size_t i, std::size_t j) {
+      const T reach = store_.radius(i) + store_.radius(j);
+      return touch_time(Vector3(store_.position[i] - store_.position[j]),
+                        Vector3(store_.velocity[i] - store_.velocity[j]), reach,
+                        margin_fraction * reach);
+    };
+    JumpCulprit& culprit = jump_culprit_;
+    if (culprit.stamp == store_.changes() && culprit.i < n && culprit.j < n) {
+      horizon = std::min(horizon, culprit.i == culprit.j ? target_term(culprit.i)
+                                                         : pair_term(culprit.i, culprit.j));
+      if (ruled_out()) return 0;
+    }
+    culprit.stamp = no_culprit;
+    const auto blame = [&](std::size_t i, std::size_t j) {
+      culprit = {store_.changes(), std::uint32_t(i), std::uint32_t(j)};
+    };
+    for (std::size_t i = 0; i < n; ++i) {
+      horizon = std::min(horizon, target_term(i));
+      if (ruled_out()) return blame(i, i), 0;
+    }
     if constexpr (has_shot_shot)
-      for (std::size_t i = 0; i < n && !ruled_out(); ++i)
+      for (std::size_t i = 0; i < n; ++i)
         for (std::size_t j = i + 1; j < n; ++j) {
-          const T reach = store_.radius(i) + store_.radius(j);
-          horizon = std::min(horizon, touch_time(Vector3(store_.position[i] - store_.position[j]),
-                                                 Vector3(store_.velocity[i] - store_.velocity[j]),
-                                                 reach, margin_fraction * reach));
+          horizon = std::min(horizon, pair_term(i, j));
+          if (ruled_out()) return blame(i, j), 0;
         }
-    if (ruled_out()) return 0;
     const T steps = whole_steps();
     return steps < T(most) ? std::uint64_t(steps) : most;
   }
+
+  /// ballistic_jump_steps' last culprit: shot i (j == i) or the pair (i, j), indices of the
+  /// particle store when its changes() was `stamp`. Any shot or pair of the store is one of
+  /// the terms, so even a stale hint cannot change an answer; the stamp keeps it apt.
+  struct JumpCulprit {
+    std::uint64_t stamp;
+    std::uint32_t i, j;
+  };
+  static constexpr std::uint64_t no_culprit = std::numeric_limits<std::uint64_t>::max();
+  mutable JumpCulprit jump_culprit_{no_culprit, 0, 0};  // a hint: never changes an answer
 
   /// The ballistic jump: every active shot flies k fine steps in one exact ballistic step (no
   /// contact is open, so the last evaluation's force on each was its weight, and its torque
