@@ -317,7 +317,13 @@ private:
   static void check_behind_one(const Sim& sim, const Box<T>& box, std::size_t i) {
     const auto p = sim.particles().position[i];
     if ((p.array() > box.min_corner().array()).all() && (p.array() < box.max_corner().array()).all())
-      throw_behind(sim, i, box.contact(p, T(0)).overlap, "box");  // depth
+      throw_inside(sim, box, i);
+  }
+  /// (Apart, so that the test above stays small enough to be inlined in the guard's loop.)
+  template <class Sim>
+  [[gnu::cold, gnu::noinline]] static void throw_inside(const Sim& sim, const Box<T>& box,
+                                                       std::size_t i) {
+    throw_behind(sim, i, box.contact(sim.particles().position[i], T(0)).overlap, "box");  // depth
   }
 
   T max_step_fraction_;
