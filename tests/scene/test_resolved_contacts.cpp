@@ -1,11 +1,13 @@
 // Resolved shot-target contacts in the scene (SceneSettings::resolved_steps_per_contact):
 // exact CoR at the paper's coarse step, the same result as integrate/binary_impact.hpp's
 // resolved impact, the record of the touch, the energy ledger, and the hand-back to
-// dt-sampling when another shot arrives during the contact (at the step it first touches).
+// dt-sampling when another shot arrives during the contact (at the step it first touches), and
+// the test that keeps a contact another shot could reach from being resolved at all.
 #include <doctest/doctest.h>
 
 #include <cmath>
 #include <numbers>
+#include <vector>
 
 #include "peendem/emit/shot_list.hpp"
 #include "peendem/observe/impact_log.hpp"
@@ -143,6 +145,39 @@ TEST_CASE("the hand-back happens at the step the arriving shot first touches") {
     CHECK(sim.aborted_resolved_contacts() == (touched ? 1u : 0u));
   }
   CHECK(touched);
+}
+
+TEST_CASE("a shot that another could reach during its contact is not resolved; one beyond is") {
+  // Shot A falls onto the plane at 20 m/s; shot B rests beside its touch point. A's contact is
+  // resolved only if B cannot close their gap within the contact's horizon at their relative
+  // speed: twice the Hertz duration at 20 m/s plus two steps. B is placed at 0.7 and at 1.3
+  // times that reach, and at three places in the store among resting shots far above (in the
+  // first and second batch of the batched test, and in its scalar tail).
+  const double dt = 0.2 * rayleigh, speed = 20;
+  const auto pair = sphere_wall(steel, radius, mass, steel);
+  const double reach = speed * (2 * hertz_impact(pair, speed).contact_duration + 2 * dt);
+  const V3 va(0, 0, -speed);
+  const double lead = 3.37 * dt, rise = 1e-4;  // B's centre is `rise` above A's at the touch
+  for (const double fraction : {0.7, 1.3})
+    for (const std::size_t b_index : {0u, 5u, 8u}) {
+      CAPTURE(fraction);
+      CAPTURE(b_index);
+      const double centres = 2 * radius + fraction * reach;
+      std::vector<ScheduledShot<double>> list;
+      for (std::size_t k = 0; k < 8; ++k)  // resting far above: never within reach
+        list.push_back(shot(V3(-8e-3 + 2e-3 * double(k), 0, 0.01), V3::Zero()));
+      list.insert(list.begin() + std::ptrdiff_t(b_index),
+                  shot(V3(std::sqrt(centres * centres - rise * rise), 0, radius + rise),
+                       V3::Zero()));
+      list.push_back(shot(V3(0, 0, radius) - lead * va, va));  // A
+      const auto s = settings(64, 0.0, list.size());  // (before the list is moved)
+      Simulation sim(s, HertzMindlinExact{}, FixedRestitution<double>(0.4),
+                     HashedCellList<double>(0.25 * radius), ShotList<double>(std::move(list)),
+                     ImpactLog<double>{});
+      sim.run({.simulated_time = lead + 10e-6});
+      REQUIRE(sim.observer<ImpactLog<double>>().records().size() == 1);  // A's one impact
+      CHECK(sim.resolved_target_impacts() == (fraction < 1 ? 0u : 1u));
+    }
 }
 
 TEST_CASE("resolved_steps_per_contact: 0 (off) or 8..100000") {

@@ -2000,19 +2000,30 @@ private:
   /// crowded_[i]: another shot could come into contact with candidate i before its contact
   /// is over (their relative speed times the horizon closes the gap). Checked against every
   /// shot, not only the pair list, so a skin smaller than the reach does not hide one.
+  /// In xsimd batches over the other shots (the same formula for the tail's scalars).
   void mark_crowded_candidates(T dt) {
     crowded_.assign(store_.size(), 0);
     const std::size_t n = store_.size();
+    const T *x = store_.position.x(), *y = store_.position.y(), *z = store_.position.z();
+    const T *vx = store_.velocity.x(), *vy = store_.velocity.y(), *vz = store_.velocity.z();
+    const T* r = store_.radius();
     for (const std::uint32_t i : candidates_) {
-      const Vector3 xi = store_.position[i], vi = store_.velocity[i];
+      const Vector3 vi = store_.velocity[i];
       const T approach = std::max(T(1e-12), T(-vi.dot(wall_contacts_[i].normal)));
       const T horizon = contact_horizon(i, approach, dt);
-      for (std::size_t j = 0; j < n && !crowded_[i]; ++j) {
-        if (j == i) continue;
-        const T gap = (xi - Vector3(store_.position[j])).norm() - store_.radius(i) - store_.radius(j);
-        const T closing = (vi - Vector3(store_.velocity[j])).norm();
-        if (gap <= closing * horizon) crowded_[i] = 1;
-      }
+      const auto crowds = [&]<class S>(std::size_t j) {
+        using std::sqrt;
+        const auto load = [j](const T* p) { return load_lanes<S>(p, j); };
+        const S dx = x[i] - load(x), dy = y[i] - load(y), dz = z[i] - load(z);
+        const S gap = sqrt(dx * dx + dy * dy + dz * dz) - r[i] - load(r);
+        const S dvx = vx[i] - load(vx), dvy = vy[i] - load(vy), dvz = vz[i] - load(vz);
+        return gap <= sqrt(dvx * dvx + dvy * dvy + dvz * dvz) * horizon;
+      };
+      unsigned char crowded = 0;
+      detail::scan_in_batches<T>(std::size_t(0), n, crowds, [&](std::size_t j, bool near) {
+        crowded |= (near & (j != i));
+      });
+      crowded_[i] = crowded;
     }
   }
 
