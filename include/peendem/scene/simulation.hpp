@@ -1293,13 +1293,19 @@ private:
     };
     for (std::size_t i = 0; i < n; ++i) {
       horizon = std::min(horizon, target_term(i));
-      if (ruled_out()) return blame(i, i), 0;
+      if (ruled_out()) {
+        blame(i, i);
+        return 0;
+      }
     }
     if constexpr (has_shot_shot)
       for (std::size_t i = 0; i < n; ++i)
         for (std::size_t j = i + 1; j < n; ++j) {
           horizon = std::min(horizon, pair_term(i, j));
-          if (ruled_out()) return blame(i, j), 0;
+          if (ruled_out()) {
+            blame(i, j);
+            return 0;
+          }
         }
     const T steps = whole_steps();
     return steps < T(most) ? std::uint64_t(steps) : most;
