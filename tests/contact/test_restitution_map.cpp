@@ -1,8 +1,10 @@
 // The alpha -> e map: continuous limit against validation.md (Tsuji recipe with and without
-// tension), against an independent fine integration, and its inverse.
+// tension), against an independent fine integration, and its inverse; the continuous-time
+// rebound against closed forms (linear law) and the elastic Hertz duration.
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <numbers>
 
 #include "peendem/contact/damping.hpp"
 #include "peendem/contact/normal.hpp"
@@ -31,6 +33,42 @@ double rk4_rebound(double alpha, bool no_tension) {
   return -v;
 }
 }  // namespace
+
+TEST_CASE("continuous rebound: the linear law's closed forms, with and without tension") {
+  // D'' + alpha D' + D = 0, D(0) = 0, D'(0) = 1: D = exp(-zeta t) sin(w t) / w with
+  // zeta = alpha / 2, w = sqrt(1 - zeta^2). With tension the contact ends at D = 0, w t = pi;
+  // without, where the force D + alpha D' vanishes: tan(w t) = -2 zeta w / (1 - 2 zeta^2).
+  for (double alpha : {0.0, 0.5, 1.0, 1.9}) {
+    CAPTURE(alpha);
+    const double zeta = alpha / 2, w = std::sqrt(1 - zeta * zeta);
+    double duration = 0;
+    const double with_tension = continuous_rebound<LinearNormal>(alpha, false, &duration);
+    CHECK(with_tension == doctest::Approx(std::exp(-std::numbers::pi * zeta / w)).epsilon(1e-9));
+    // The end's time is ill-conditioned where the rebound is slow (7e-5 at alpha = 1.9).
+    CHECK(duration == doctest::Approx(std::numbers::pi / w).epsilon(1e-6));
+    const double wt = std::numbers::pi + std::atan2(-2 * zeta * w, 1 - 2 * zeta * zeta);
+    const double rebound = -std::exp(-zeta * wt / w) * (std::cos(wt) - zeta * std::sin(wt) / w);
+    CHECK(continuous_rebound<LinearNormal>(alpha, true, &duration) ==
+          doctest::Approx(rebound).epsilon(1e-9));
+    CHECK(duration == doctest::Approx(wt / w).epsilon(1e-6));
+  }
+}
+
+TEST_CASE("continuous rebound: Hertz, elastic duration and an independent fine RK4") {
+  double duration = 0;
+  CHECK(continuous_rebound<HertzNormal>(0.0, false, &duration) == doctest::Approx(1.0).epsilon(1e-9));
+  CHECK(duration == doctest::Approx(HertzNormal::elastic_duration_in_time_scales).epsilon(1e-9));
+  for (bool no_tension : {false, true})
+    for (double alpha : {0.05, 0.3, 0.8, 1.5}) {
+      CAPTURE(no_tension);
+      CAPTURE(alpha);
+      // The reference's own error (its end falls on a step of 2e-5) is below 4e-7 here.
+      CHECK(continuous_rebound<HertzNormal>(alpha, no_tension) ==
+            doctest::Approx(rk4_rebound(alpha, no_tension)).epsilon(1e-6));
+    }
+  // Damping that holds the bodies: no rebound to speak of.
+  CHECK(continuous_rebound<HertzNormal>(4.0, false) < 1e-6);
+}
 
 TEST_CASE("Tsuji's recipe in continuous time reproduces validation.md's table") {
   // prescribed e -> achieved with tension allowed, achieved with force kept >= 0
@@ -76,11 +114,11 @@ TEST_CASE("inverse map: the alpha it returns delivers the CoR asked for") {
           continue;
         }
         const double alpha = map.alpha(e);
-        const double delivered =
-            steps > 0 ? dimensionless_rebound<HertzNormal>(alpha, no_tension, steps)
-                      : 2 * dimensionless_rebound<HertzNormal>(alpha, no_tension, 8192) -
-                            dimensionless_rebound<HertzNormal>(alpha, no_tension, 4096);
-        CHECK(delivered == doctest::Approx(e).epsilon(steps > 0 ? 2e-4 : 1e-3));
+        const double delivered = steps > 0
+                                     ? dimensionless_rebound<HertzNormal>(alpha, no_tension, steps)
+                                     : continuous_rebound<HertzNormal>(alpha, no_tension);
+        // Continuous time: the table's interpolation, at most 6.4e-5 over e in [0.005, 1).
+        CHECK(delivered == doctest::Approx(e).epsilon(steps > 0 ? 2e-4 : 1e-4));
       }
     }
 }
@@ -91,7 +129,7 @@ TEST_CASE("linear law: map with tension equals the closed form e = exp(-pi zeta 
     const double alpha = map.alpha(e);  // alpha = 2 zeta
     const double zeta = alpha / 2;
     CHECK(std::exp(-std::numbers::pi * zeta / std::sqrt(1 - zeta * zeta)) ==
-          doctest::Approx(e).epsilon(1e-3));
+          doctest::Approx(e).epsilon(1e-5));
   }
 }
 

@@ -50,6 +50,9 @@ struct HertzNormal {
     return std::pow(mass * speed * speed / stiffness, T(0.4)) / speed;
   }
   static constexpr double elastic_duration_in_time_scales = 3.2180654597;  // 2 I (5/4)^(2/5)
+  /// delta = u^4 makes the dimensionless impact smooth in u (restitution_map.hpp):
+  /// delta^(3/2) = u^6, delta^(1/4) = u.
+  static constexpr int impact_smoothing_power = 4;
 };
 
 /// Linear spring-dashpot: F = k_n delta, damping scale sqrt(m* k_n) (Cundall & Strack 1979).
@@ -80,6 +83,8 @@ struct LinearNormal {
     return std::sqrt(mass / stiffness);
   }
   static constexpr double elastic_duration_in_time_scales = std::numbers::pi;
+  /// The linear impact is smooth in delta itself (restitution_map.hpp).
+  static constexpr int impact_smoothing_power = 1;
 };
 
 }  // namespace peendem

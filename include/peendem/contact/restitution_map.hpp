@@ -10,7 +10,9 @@
 // duration, so their discrete trajectory is the same for every impact: its CoR is computed
 // here, with the very scheme they use (velocity Verlet, damping on the half-step velocity),
 // once per (law, tension rule, steps) and inverted, which makes the delivered CoR exact at any
-// step count. steps = 0 asks for the continuous-time map (Richardson-extrapolated fine steps).
+// step count. steps = 0 asks for the continuous-time map: adaptive fifth-order steps in
+// variables that make the impact smooth (continuous_rebound), for laws that name them, else
+// Richardson-extrapolated fine steps of the scheme.
 #pragma once
 
 #include <algorithm>
@@ -54,6 +56,131 @@ double dimensionless_rebound(double alpha, bool no_tension, int steps_per_contac
   return -v;
 }
 
+namespace detail {
+
+/// The dimensionless impact in variables that make it smooth, for normal laws with an
+/// `impact_smoothing_power` m: the overlap D = u^m and a Sundman time tau, dt = u^(m-1) dtau:
+///     du/dtau = v / m,  dv/dtau = -u^(m-1) (f(D) + alpha g(D) v),  dt/dtau = u^(m-1),
+/// from u = 0, v = 1, t = 0. For Hertz (m = 4) the right-hand sides are the polynomials v / 4,
+/// -(u^9 + alpha u^4 v) and u^3: smooth through the touch, where D'' = -(D^1.5 + alpha D^0.25 D')
+/// is not (which limits any time-stepping scheme to first order there).
+template <class Normal>
+struct SmoothImpact {
+  static constexpr int m = Normal::impact_smoothing_power;
+  static_assert(m >= 1, "impact_smoothing_power: a positive integer");
+  struct State {
+    double u, v, t;
+  };
+  double alpha;
+  bool no_tension;
+
+  static double power(double u, int k) {
+    double r = 1;
+    for (int i = 0; i < k; ++i) r *= u;
+    return r;
+  }
+  /// The normal force (before a no-tension clamp) at u and closing speed v.
+  double force(double u, double v) const {
+    const double overlap = power(u, m);
+    return Normal::elastic_force(1.0, overlap) + alpha * Normal::damping_scale(1.0, overlap) * v;
+  }
+  State rate(const State& s) const {
+    const double dt_dtau = power(s.u, m - 1);
+    return {s.v / m, -dt_dtau * force(s.u, s.v), dt_dtau};
+  }
+  static State along(const State& s, double h, const State& k) {
+    return {s.u + h * k.u, s.v + h * k.v, s.t + h * k.t};
+  }
+  /// Classic RK4 by h from s, whose rate is k1.
+  State rk4(const State& s, const State& k1, double h) const {
+    const State k2 = rate(along(s, h / 2, k1));
+    const State k3 = rate(along(s, h / 2, k2));
+    const State k4 = rate(along(s, h, k3));
+    const auto mix = [&](double a, double b1, double b2, double b3, double b4) {
+      return a + h / 6 * (b1 + 2 * b2 + 2 * b3 + b4);
+    };
+    return {mix(s.u, k1.u, k2.u, k3.u, k4.u), mix(s.v, k1.v, k2.v, k3.v, k4.v),
+            mix(s.t, k1.t, k2.t, k3.t, k4.t)};
+  }
+  /// Two half steps extrapolated with the whole step (fifth order); `error`: the estimate of
+  /// the half steps' error in u and v.
+  State step(const State& s, double h, double& error) const {
+    const State k1 = rate(s);
+    const State whole = rk4(s, k1, h);
+    const State mid = rk4(s, k1, h / 2);
+    const State halves = rk4(mid, rate(mid), h / 2);
+    error = std::max(std::abs(halves.u - whole.u), std::abs(halves.v - whole.v)) / 15;
+    const auto extrapolate = [](double a, double b) { return a + (a - b) / 15; };
+    return {extrapolate(halves.u, whole.u), extrapolate(halves.v, whole.v),
+            extrapolate(halves.t, whole.t)};
+  }
+  /// Positive while the contact lasts, crossing zero where it ends: u (the overlap vanishes)
+  /// or, when the force may not pull and there is damping, also f / g + alpha v (the force
+  /// vanishes; g > 0).
+  double contact_left(const State& s) const {
+    if (!no_tension || !(alpha > 0)) return s.u;
+    const double overlap = power(s.u, m), scale = Normal::damping_scale(1.0, overlap);
+    const double elastic_per_scale = scale > 0 ? Normal::elastic_force(1.0, overlap) / scale : 0.0;
+    return std::min(s.u, elastic_per_scale + alpha * s.v);
+  }
+};
+
+}  // namespace detail
+
+/// The continuous-time rebound speed (CoR) of the universal dimensionless impact, to ~1e-10:
+/// adaptive fifth-order steps in the smooth variables of detail::SmoothImpact, the end of
+/// contact located by the Illinois method on the last step's size. Needs the normal law's
+/// `impact_smoothing_power`. If the contact has not ended after 100 elastic durations
+/// (damping that holds the bodies together), returns minus the speed then (about zero).
+template <class Normal>
+double continuous_rebound(double alpha, bool no_tension, double* duration_out = nullptr) {
+  using Impact = detail::SmoothImpact<Normal>;
+  using State = typename Impact::State;
+  const Impact impact{alpha, no_tension};
+  constexpr double tolerance = 1e-10;  // per step, in u and v (both of order 1)
+  const double longest = 100 * Normal::elastic_duration_in_time_scales;
+  const auto ended = [&](const State& s) { return s.v < 0 && impact.contact_left(s) <= 0; };
+  State s{0, 1, 0};
+  double h = 1e-2;  // in tau
+  for (int attempt = 0; attempt < 1000000 && s.t < longest; ++attempt) {
+    double error;
+    const State next = impact.step(s, h, error);
+    const double grow = 0.9 * std::pow(tolerance / std::max(error, 1e-300), 0.2);
+    if (!(error <= tolerance)) {  // also NaN: retry shorter
+      h *= std::isfinite(grow) ? std::max(0.2, grow) : 0.2;
+      continue;
+    }
+    if (!ended(next)) {
+      s = next;
+      h *= std::min(4.0, grow);
+      continue;
+    }
+    // The end lies in (0, h] after s: Illinois on the step size, contact_left > 0 at a.
+    double a = 0, left_a = impact.contact_left(s), b = h, left_b = impact.contact_left(next);
+    State end = next;
+    int kept = 0;  // side kept twice in a row: halve the other end's value
+    for (int k = 0; k < 200 && b - a > 1e-15 * h && left_b < 0; ++k) {
+      const double c = left_a > 0 ? b - left_b * (b - a) / (left_b - left_a) : 0.5 * (a + b);
+      double ignored;
+      const State at = impact.step(s, c, ignored);
+      const double left = impact.contact_left(at);
+      if (left <= 0 && at.v < 0) {
+        b = c, left_b = left, end = at;
+        if (kept == -1) left_a /= 2;
+        kept = -1;
+      } else {
+        a = c, left_a = left;
+        if (kept == 1) left_b /= 2;
+        kept = 1;
+      }
+    }
+    if (duration_out) *duration_out = end.t;
+    return -end.v;
+  }
+  if (duration_out) *duration_out = s.t;
+  return -s.v;
+}
+
 /// e(alpha) tabulated and inverted by monotone cubic (Fritsch-Carlson) interpolation in ln e.
 class RestitutionMap {
 public:
@@ -64,8 +191,11 @@ public:
     RestitutionMap m;
     auto rebound = [&](double alpha) {
       if (steps_per_contact > 0) return dimensionless_rebound<Normal>(alpha, no_tension, steps_per_contact);
-      // Continuous time: the scheme's CoR error is first order in the step (the force law is
-      // not smooth at touch), so e(N) + (e(N) - e(N/2)) removes it.
+      if constexpr (requires { Normal::impact_smoothing_power; })
+        return continuous_rebound<Normal>(alpha, no_tension);
+      // Continuous time for a law without smooth variables: the scheme's CoR error is first
+      // order in the step (the force law is not smooth at touch), so e(N) + (e(N) - e(N/2))
+      // removes it.
       const double fine = dimensionless_rebound<Normal>(alpha, no_tension, 2048);
       const double coarse = dimensionless_rebound<Normal>(alpha, no_tension, 1024);
       return 2 * fine - coarse;
@@ -75,9 +205,11 @@ public:
     // damping approaches the value at which the rebound vanishes.
     const int coarse_nodes = 64;
     // The continuous-time map serves dt-sampled contacts, whose CoR the scheme misses by
-    // percents; its nodes cost 3072 fine steps each, so it takes a coarser table (CoR within
-    // 4e-4 relative of the Richardson value for e >= 0.2, against 2e-4 at 0.01; it builds in
-    // 0.06 s instead of 0.3 s). The discrete maps stay fine: their CoR is the exact claim.
+    // percents, so it takes a coarser table: for Hertz its inverse delivers the CoR asked for
+    // within 2e-5 relative with tension and 6.4e-5 without (e = 0.005 to 0.9999; the
+    // interpolation's error, continuous_rebound's own is ~1e-10), and each builds in ~5 ms
+    // (0.02 would give 4e-6 in 9-13 ms). The discrete maps stay fine: their CoR is the exact
+    // claim.
     const double u_max = std::log1p(60.0);
     const double max_step_log_e = steps_per_contact > 0 ? 0.01 : 0.05;
     std::vector<std::pair<double, double>> nodes;  // (alpha, ln e), alpha increasing
