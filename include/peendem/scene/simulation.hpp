@@ -597,7 +597,7 @@ private:
         const T slack = std::max(T(1e-9), T(64) * std::numeric_limits<T>::epsilon());
         const T travel =  // unknown: infinite, which measures
             travel_.speed_known
-                ? (dt * std::sqrt(travel_.speed_squared) + travel_.jump) * (T(1) + slack) +
+                ? (dt * travel_.speed + travel_.jump) * (T(1) + slack) +
                       travel_.drift_rounding
                 : std::numeric_limits<T>::infinity();
         bool changed;
@@ -615,7 +615,7 @@ private:
     if constexpr (pairs_take_travel) {
       if (!travel_.speed_known) return;
       const T speed_squared = travel_speed_squared(i);
-      if (!(speed_squared <= travel_.speed_squared)) travel_.speed_squared = speed_squared;
+      if (!(speed_squared <= travel_.speed_squared)) travel_.set_speed_squared(speed_squared);
     }
   }
   /// A shot was moved by d other than by its drift (kept while the bound is).
@@ -639,7 +639,7 @@ private:
         bound = std::max(bound, speed_squared);
         not_numbers += speed_squared != speed_squared;
       }
-      travel_.speed_squared = not_numbers ? std::numeric_limits<T>::quiet_NaN() : bound;
+      travel_.set_speed_squared(not_numbers ? std::numeric_limits<T>::quiet_NaN() : bound);
       travel_.speed_known = true;
     }
   }
@@ -2203,11 +2203,17 @@ private:
   std::uint64_t quiet_stamp_ = no_forced_list;
   std::uint64_t due_step_ = no_forced_list, checked_step_ = no_forced_list;
   // update_pairs' travel bound: while speed_known, speed_squared bounds every shot's
-  // travel_speed_squared in the particle store; jump is this step's largest non-drift move;
-  // drift_rounding is 16 eps of the domain's largest coordinate (set at construction).
+  // travel_speed_squared in the particle store, speed is its square root (taken when it
+  // changes, not at every step); jump is this step's largest non-drift move; drift_rounding is
+  // 16 eps of the domain's largest coordinate (set at construction).
   struct TravelBound {
     bool speed_known = false;
     T speed_squared = T(0);
+    T speed = T(0);
+    void set_speed_squared(T value) noexcept {
+      speed_squared = value;
+      speed = std::sqrt(value);
+    }
     T jump = T(0);
     T drift_rounding = T(0);
   };
