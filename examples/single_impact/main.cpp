@@ -105,6 +105,19 @@ int main(int argc, char** argv) {
                                         : run_with<TsujiDamping>(o, setup, dt, hertz.contact_duration);
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
+    // On a plane, the continuous-time contact's peak force and duration: what the steps
+    // approach (the scene's impact records carry these for resolved contacts).
+    std::optional<NormalImpactShape> continuous;
+    if (!sphere) {
+      const auto shape_with = [&]<class Damping>() {
+        ContactLaw<HertzNormal, Damping, NoTangential> law{};
+        law.damping.no_tension = o.no_tension;
+        return continuous_wall_impact(law, pair, o.restitution, vn);
+      };
+      continuous = o.damping == "exact" ? shape_with.template operator()<ExactRestitution>()
+                                        : shape_with.template operator()<TsujiDamping>();
+    }
+
     nlohmann::json j;
     j["cor_normal"] = r.cor_normal;
     j["cor_tangential"] = r.cor_tangential;
@@ -125,6 +138,9 @@ int main(int argc, char** argv) {
                           {"contact_duration_s", hertz.contact_duration}};
     j["kinetic_energy_in_J"] = r.kinetic_energy_in;
     j["kinetic_energy_out_J"] = r.kinetic_energy_out;
+    if (continuous)
+      j["continuous_time"] = {{"peak_normal_force_N", continuous->peak_normal_force},
+                              {"contact_duration_s", continuous->contact_duration}};
     if (o.json) {
       std::cout << j.dump() << "\n";
     } else {
@@ -136,6 +152,9 @@ int main(int argc, char** argv) {
       std::printf("  contact %.6g s (%.6g) in %ld steps of %.4g s; rebound spin %.6g rad/s\n",
                   r.contact_duration, hertz.contact_duration, r.steps_in_contact, r.contact_dt,
                   r.rebound_angular_velocity.norm());
+      if (continuous)
+        std::printf("  continuous time: peak force %.6g N, contact %.6g s\n",
+                    continuous->peak_normal_force, continuous->contact_duration);
     }
   } catch (const peendem::invalid_argument& e) {
     std::cerr << "single_impact: " << e.what() << "\n";

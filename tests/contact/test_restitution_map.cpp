@@ -3,6 +3,7 @@
 // rebound against closed forms (linear law) and the elastic Hertz duration.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -12,8 +13,9 @@
 using namespace peendem;
 
 namespace {
-// Independent check: classic RK4 on D'' = -(D^1.5 + alpha D^0.25 D'), tiny fixed step.
-double rk4_rebound(double alpha, bool no_tension) {
+// Independent check: classic RK4 on D'' = -(D^1.5 + alpha D^0.25 D'), tiny fixed step; the
+// largest force at a step into *peak_force if given.
+double rk4_rebound(double alpha, bool no_tension, double* peak_force = nullptr) {
   auto acc = [&](double d, double v) {
     if (d <= 0) return 0.0;
     double f = d * std::sqrt(d) + alpha * std::sqrt(std::sqrt(d)) * v;
@@ -28,6 +30,7 @@ double rk4_rebound(double alpha, bool no_tension) {
     const double k4d = v + h * k3v, k4v = acc(d + h * k3d, v + h * k3v);
     d += h / 6 * (k1d + 2 * k2d + 2 * k3d + k4d);
     v += h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v);
+    if (peak_force) *peak_force = std::max(*peak_force, -acc(d, v));
     if (v < 0 && (d <= 0 || (no_tension && acc(d, v) >= 0))) break;
   }
   return -v;
@@ -68,6 +71,54 @@ TEST_CASE("continuous rebound: Hertz, elastic duration and an independent fine R
     }
   // Damping that holds the bodies: no rebound to speak of.
   CHECK(continuous_rebound<HertzNormal>(4.0, false) < 1e-6);
+}
+
+TEST_CASE("continuous impact: the peak force against closed forms and a fine RK4") {
+  // Elastic Hertz: D_max = (5/4)^(2/5), so F_max = D_max^(3/2) = (5/4)^(3/5).
+  CHECK(continuous_impact<HertzNormal>(0.0, false).peak_force ==
+        doctest::Approx(std::pow(1.25, 0.6)).epsilon(1e-9));
+  // Linear law with tension: F = D + alpha D' on the closed-form D(t), sampled finely.
+  for (double alpha : {0.5, 1.0}) {
+    CAPTURE(alpha);
+    const double zeta = alpha / 2, w = std::sqrt(1 - zeta * zeta);
+    double peak = 0;
+    for (int k = 0; k <= 200000; ++k) {
+      const double t = std::numbers::pi / w * k / 200000, decay = std::exp(-zeta * t);
+      const double d = decay * std::sin(w * t) / w;
+      const double v = decay * (std::cos(w * t) - zeta * std::sin(w * t) / w);
+      peak = std::max(peak, d + alpha * v);
+    }
+    CHECK(continuous_impact<LinearNormal>(alpha, false).peak_force ==
+          doctest::Approx(peak).epsilon(1e-9));
+  }
+  for (bool no_tension : {false, true})
+    for (double alpha : {0.3, 0.8, 1.5}) {
+      CAPTURE(no_tension);
+      CAPTURE(alpha);
+      double peak = 0;
+      (void)rk4_rebound(alpha, no_tension, &peak);
+      CHECK(continuous_impact<HertzNormal>(alpha, no_tension).peak_force ==
+            doctest::Approx(peak).epsilon(1e-6));
+    }
+}
+
+TEST_CASE("continuous map: the impact's peak force and duration between its nodes") {
+  for (bool no_tension : {false, true}) {
+    const auto& map = RestitutionMap::cached<HertzNormal>(no_tension, 0);
+    REQUIRE(map.has_impact_shape());
+    for (double alpha : {0.0123, 0.2, 0.6261, 1.0, 1.7}) {
+      CAPTURE(no_tension);
+      CAPTURE(alpha);
+      const ContinuousImpact direct = continuous_impact<HertzNormal>(alpha, no_tension);
+      CHECK(map.peak_force_at(alpha) == doctest::Approx(direct.peak_force).epsilon(1e-5));
+      // Without tension the end moves as alpha^(4/5) near zero: ~1e-3 there, below elsewhere.
+      CHECK(map.duration_at(alpha) ==
+            doctest::Approx(direct.duration).epsilon(no_tension && alpha < 0.1 ? 2e-3 : 1e-5));
+    }
+    CHECK(std::isnan(map.peak_force_at(-0.1)));
+  }
+  CHECK_FALSE(RestitutionMap::cached<HertzNormal>(false, 64).has_impact_shape());
+  CHECK(std::isnan(RestitutionMap::cached<HertzNormal>(false, 64).peak_force_at(0.5)));
 }
 
 TEST_CASE("Tsuji's recipe in continuous time reproduces validation.md's table") {

@@ -97,9 +97,20 @@ TEST_CASE("a resolved contact in the scene equals the resolved single impact") {
   const auto r = simulate_impact(HertzMindlinExact{}, setup, ResolvedContact::for_step(0.2 * rayleigh, t_el));
   CHECK(log[0].rebound_velocity.x() == doctest::Approx(r.rebound_velocity.x()).epsilon(1e-9));
   CHECK(log[0].rebound_velocity.z() == doctest::Approx(r.rebound_velocity.z()).epsilon(1e-9));
-  CHECK(log[0].peak_normal_force == doctest::Approx(r.peak_normal_force).epsilon(1e-9));
-  CHECK(log[0].duration == doctest::Approx(r.contact_duration).epsilon(1e-9));
   CHECK(log[0].energy_loss == doctest::Approx(r.kinetic_energy_in - r.kinetic_energy_out).epsilon(1e-9));
+  // The record's peak force and duration are the continuous-time contact's: a resolved impact
+  // of 4096 steps meets them (1.4e-4, 9e-5 measured), while the 64 steps' own peak is 1.3 %
+  // high.
+  const double normal_speed = 100 * std::sin(std::numbers::pi / 4);
+  const auto exact = continuous_wall_impact(HertzMindlinExact{}, pair, 0.4, normal_speed);
+  REQUIRE(exact);
+  CHECK(log[0].peak_normal_force == doctest::Approx(exact->peak_normal_force).epsilon(1e-12));
+  CHECK(log[0].duration / exact->contact_duration == doctest::Approx(1.0).epsilon(1e-12));
+  const auto fine = simulate_impact(HertzMindlinExact{}, setup,
+                                    ResolvedContact::for_step(0.2 * rayleigh, t_el, 4096));
+  CHECK(exact->peak_normal_force == doctest::Approx(fine.peak_normal_force).epsilon(3e-4));
+  CHECK(exact->contact_duration / fine.contact_duration == doctest::Approx(1.0).epsilon(3e-4));
+  CHECK(r.peak_normal_force / exact->peak_normal_force - 1 > 5e-3);
 }
 
 TEST_CASE("a shot that arrives during a resolved contact hands it back to dt-sampling") {

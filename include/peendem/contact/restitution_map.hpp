@@ -17,6 +17,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -24,6 +25,15 @@
 #include <vector>
 
 #include "peendem/core/error.hpp"
+
+// The maps round alike in every translation unit: GCC would otherwise fuse multiplies and adds
+// (-ffp-contract=fast) wherever inlining happens to bring them together, which differs from
+// one program to another, so two programs of one build would hold maps a few ulp apart and
+// their chaotic scenes would part. (Clang fuses within an expression only, the same anywhere.)
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC push_options
+#pragma GCC optimize("fp-contract=off")
+#endif
 
 namespace peendem {
 
@@ -127,19 +137,59 @@ struct SmoothImpact {
 
 }  // namespace detail
 
-/// The continuous-time rebound speed (CoR) of the universal dimensionless impact, to ~1e-10:
-/// adaptive fifth-order steps in the smooth variables of detail::SmoothImpact, the end of
-/// contact located by the Illinois method on the last step's size. Needs the normal law's
-/// `impact_smoothing_power`. If the contact has not ended after 100 elastic durations
-/// (damping that holds the bodies together), returns minus the speed then (about zero).
+/// The continuous-time figures of the universal dimensionless impact, in its scales (impact
+/// speed v, time t0, force F_e(d0); normal.hpp).
+struct ContinuousImpact {
+  double rebound = 0;     ///< rebound speed over impact speed: the CoR
+  double duration = 0;    ///< contact duration over t0
+  double peak_force = 0;  ///< largest normal force (after a no-tension clamp) over F_e(d0)
+};
+
+/// The universal dimensionless impact in continuous time, to ~1e-10: adaptive fifth-order
+/// steps in the smooth variables of detail::SmoothImpact, the end of contact located by the
+/// Illinois method on the last step's size, the peak force by golden-section search over the
+/// two steps around the largest step-end force. Needs the normal law's
+/// `impact_smoothing_power`. If the contact has not ended after 100 elastic durations (damping
+/// that holds the bodies together), the rebound is minus the speed then (about zero).
 template <class Normal>
-double continuous_rebound(double alpha, bool no_tension, double* duration_out = nullptr) {
+ContinuousImpact continuous_impact(double alpha, bool no_tension) {
   using Impact = detail::SmoothImpact<Normal>;
   using State = typename Impact::State;
   const Impact impact{alpha, no_tension};
   constexpr double tolerance = 1e-10;  // per step, in u and v (both of order 1)
   const double longest = 100 * Normal::elastic_duration_in_time_scales;
   const auto ended = [&](const State& s) { return s.v < 0 && impact.contact_left(s) <= 0; };
+  const auto force = [&](const State& s) {
+    const double f = impact.force(s.u, s.v);
+    return no_tension ? std::max(f, 0.0) : f;
+  };
+  // The largest step-end force so far: the step it ends, from peak_from, spans peak_span
+  // together with the step after it (added when that one is taken).
+  double peak = 0, peak_span = 0;
+  State peak_from{0, 1, 0};
+  bool peak_needs_next = false;
+  const auto refine_peak = [&] {
+    constexpr double golden = 0.6180339887498949;
+    const auto at = [&](double c) {
+      double ignored;
+      return force(impact.step(peak_from, c, ignored));
+    };
+    // Golden-section search, one new force per narrowing: after 30 the bracket is 5e-7 of the
+    // span, and the force, flat at its peak, is then within ~1e-13 of it.
+    double a = 0, b = peak_span, c = b - golden * (b - a), d = a + golden * (b - a);
+    double fc = at(c), fd = at(d);
+    for (int k = 0; k < 30; ++k) {
+      if (fc < fd) {
+        a = c, c = d, fc = fd;
+        d = a + golden * (b - a), fd = at(d);
+      } else {
+        b = d, d = c, fd = fc;
+        c = b - golden * (b - a), fc = at(c);
+      }
+    }
+    return std::max({peak, fc, fd});
+  };
+  ContinuousImpact out;
   State s{0, 1, 0};
   double h = 1e-2;  // in tau
   for (int attempt = 0; attempt < 1000000 && s.t < longest; ++attempt) {
@@ -150,7 +200,9 @@ double continuous_rebound(double alpha, bool no_tension, double* duration_out = 
       h *= std::isfinite(grow) ? std::max(0.2, grow) : 0.2;
       continue;
     }
+    if (peak_needs_next) peak_span += h, peak_needs_next = false;
     if (!ended(next)) {
+      if (force(next) > peak) peak = force(next), peak_from = s, peak_span = h, peak_needs_next = true;
       s = next;
       h *= std::min(4.0, grow);
       continue;
@@ -174,14 +226,28 @@ double continuous_rebound(double alpha, bool no_tension, double* duration_out = 
         kept = 1;
       }
     }
-    if (duration_out) *duration_out = end.t;
-    return -end.v;
+    out.rebound = -end.v;
+    out.duration = end.t;
+    out.peak_force = refine_peak();
+    return out;
   }
-  if (duration_out) *duration_out = s.t;
-  return -s.v;
+  out.rebound = -s.v;
+  out.duration = s.t;
+  out.peak_force = peak;
+  return out;
+}
+
+/// The continuous-time rebound speed (CoR) of continuous_impact; `duration_out` (in t0) if given.
+template <class Normal>
+double continuous_rebound(double alpha, bool no_tension, double* duration_out = nullptr) {
+  const ContinuousImpact r = continuous_impact<Normal>(alpha, no_tension);
+  if (duration_out) *duration_out = r.duration;
+  return r.rebound;
 }
 
 /// e(alpha) tabulated and inverted by monotone cubic (Fritsch-Carlson) interpolation in ln e.
+/// The continuous-time map of a law with smooth variables also tabulates the impact's peak force
+/// and duration against alpha (peak_force_at, duration_at).
 class RestitutionMap {
 public:
   static constexpr double smallest_restitution = 2e-3;
@@ -189,16 +255,19 @@ public:
   template <class Normal>
   static RestitutionMap build(bool no_tension, int steps_per_contact) {
     RestitutionMap m;
-    auto rebound = [&](double alpha) {
-      if (steps_per_contact > 0) return dimensionless_rebound<Normal>(alpha, no_tension, steps_per_contact);
+    constexpr double unknown = std::numeric_limits<double>::quiet_NaN();
+    auto impact = [&](double alpha) -> ContinuousImpact {
+      if (steps_per_contact > 0)
+        return {dimensionless_rebound<Normal>(alpha, no_tension, steps_per_contact), unknown,
+                unknown};
       if constexpr (requires { Normal::impact_smoothing_power; })
-        return continuous_rebound<Normal>(alpha, no_tension);
+        return continuous_impact<Normal>(alpha, no_tension);
       // Continuous time for a law without smooth variables: the scheme's CoR error is first
       // order in the step (the force law is not smooth at touch), so e(N) + (e(N) - e(N/2))
       // removes it.
       const double fine = dimensionless_rebound<Normal>(alpha, no_tension, 2048);
       const double coarse = dimensionless_rebound<Normal>(alpha, no_tension, 1024);
-      return 2 * fine - coarse;
+      return {2 * fine - coarse, unknown, unknown};
     };
     // Coarse nodes alpha = expm1(u), u uniform, then bisection wherever ln e changes by more
     // than max_step_log_e between neighbours: e(alpha) steepens without bound where the
@@ -212,36 +281,58 @@ public:
     // claim.
     const double u_max = std::log1p(60.0);
     const double max_step_log_e = steps_per_contact > 0 ? 0.01 : 0.05;
-    std::vector<std::pair<double, double>> nodes;  // (alpha, ln e), alpha increasing
+    struct Node {
+      double alpha, log_e;
+      ContinuousImpact impact;
+    };
+    std::vector<Node> nodes;  // alpha increasing
     auto valid = [](double e) { return e > 0 && std::isfinite(e); };
     auto refine = [&](auto&& self, double a0, double l0, double a1, double l1, int depth) -> void {
       if (depth == 0 || std::abs(l1 - l0) <= max_step_log_e) return;
       if (std::max(l0, l1) < std::log(smallest_restitution)) return;  // below the useful range
-      const double am = 0.5 * (a0 + a1), em = rebound(am);
-      if (!valid(em)) return;
-      const double lm = std::log(em);
+      const double am = 0.5 * (a0 + a1);
+      const ContinuousImpact im = impact(am);
+      if (!valid(im.rebound)) return;
+      const double lm = std::log(im.rebound);
       self(self, a0, l0, am, lm, depth - 1);
-      nodes.emplace_back(am, lm);
+      nodes.push_back({am, lm, im});
       self(self, am, lm, a1, l1, depth - 1);
     };
-    nodes.emplace_back(0.0, 0.0);
+    nodes.push_back({0.0, 0.0, impact(0.0)});
     for (int j = 1; j <= coarse_nodes; ++j) {
-      const double alpha = std::expm1(u_max * j / coarse_nodes), e = rebound(alpha);
-      if (!valid(e)) break;
-      const double l = std::log(e);
-      if (l >= nodes.back().second) break;  // monotone part only
-      const auto [a0, l0] = nodes.back();
+      const double alpha = std::expm1(u_max * j / coarse_nodes);
+      const ContinuousImpact im = impact(alpha);
+      if (!valid(im.rebound)) break;
+      const double l = std::log(im.rebound);
+      if (l >= nodes.back().log_e) break;  // monotone part only
+      const double a0 = nodes.back().alpha, l0 = nodes.back().log_e;
       refine(refine, a0, l0, alpha, l, 24);
-      nodes.emplace_back(alpha, l);
-      if (e < smallest_restitution) break;
+      nodes.push_back({alpha, l, im});
+      if (im.rebound < smallest_restitution) break;
     }
-    for (const auto& [alpha, l] : nodes) {
-      if (!m.log_e_.empty() && l >= m.log_e_.back()) continue;  // keep it strictly monotone
-      m.alpha_.push_back(alpha);
-      m.log_e_.push_back(l);
+    const bool shaped = !std::isnan(nodes.front().impact.peak_force);
+    for (const Node& node : nodes) {
+      if (!m.log_e_.empty() && node.log_e >= m.log_e_.back()) continue;  // strictly monotone
+      m.alpha_.push_back(node.alpha);
+      m.log_e_.push_back(node.log_e);
+      if (shaped) {
+        m.peak_.push_back(node.impact.peak_force);
+        m.duration_.push_back(node.impact.duration);
+      }
     }
     m.finish();
     return m;
+  }
+
+  /// Whether the map tabulates the impact's peak force and duration (the continuous-time map
+  /// of a normal law with `impact_smoothing_power`).
+  [[nodiscard]] bool has_impact_shape() const noexcept { return !peak_.empty(); }
+  /// The continuous-time impact's peak normal force over F_e(d0) at damping alpha (cubic
+  /// interpolation; ~1e-6 relative), alpha within the map's range; NaN without a shape.
+  [[nodiscard]] double peak_force_at(double alpha) const { return shape_at(peak_, peak_slope_, alpha); }
+  /// Its contact duration over t0 (as peak_force_at).
+  [[nodiscard]] double duration_at(double alpha) const {
+    return shape_at(duration_, duration_slope_, alpha);
   }
 
   /// The smallest CoR the map reaches (below it the damping would have to grow without bound).
@@ -256,11 +347,7 @@ public:
     std::size_t j = std::clamp<std::size_t>(static_cast<std::size_t>(it - log_e_.begin()), 1,
                                             log_e_.size() - 1);
     const std::size_t i = j - 1;  // x in [log_e_[j], log_e_[i]]
-    const double x0 = log_e_[i], x1 = log_e_[j], dx = x1 - x0;
-    const double t = (x - x0) / dx;
-    const double h00 = (1 + 2 * t) * (1 - t) * (1 - t), h10 = t * (1 - t) * (1 - t);
-    const double h01 = t * t * (3 - 2 * t), h11 = t * t * (t - 1);
-    return h00 * alpha_[i] + h10 * dx * slope_[i] + h01 * alpha_[j] + h11 * dx * slope_[j];
+    return hermite(log_e_, alpha_, slope_, i, x);
   }
 
   /// The CoR that damping alpha delivers (interpolated from the table, for reports).
@@ -297,8 +384,49 @@ private:
       slope_[i] = secant[i - 1] * secant[i] <= 0
                       ? 0.0
                       : 2.0 / (1.0 / secant[i - 1] + 1.0 / secant[i]);
+    peak_slope_ = parabola_slopes(alpha_, peak_);
+    duration_slope_ = parabola_slopes(alpha_, duration_);
+  }
+  /// At each node, the slope of the parabola through it and its neighbours (one-sided at the
+  /// ends): third-order cubic Hermite interpolation of a smooth, not necessarily monotone y(x).
+  static std::vector<double> parabola_slopes(const std::vector<double>& x,
+                                             const std::vector<double>& y) {
+    const std::size_t n = y.size();
+    if (n < 3) return std::vector<double>(n, n == 2 ? (y[1] - y[0]) / (x[1] - x[0]) : 0.0);
+    std::vector<double> slope(n);
+    const auto secant = [&](std::size_t i) { return (y[i + 1] - y[i]) / (x[i + 1] - x[i]); };
+    const auto width = [&](std::size_t i) { return x[i + 1] - x[i]; };
+    for (std::size_t i = 1; i + 1 < n; ++i)
+      slope[i] = (width(i) * secant(i - 1) + width(i - 1) * secant(i)) / (width(i - 1) + width(i));
+    slope[0] = secant(0) - width(0) * (secant(1) - secant(0)) / (width(0) + width(1));
+    slope[n - 1] = secant(n - 2) + width(n - 2) * (secant(n - 2) - secant(n - 3)) /
+                                       (width(n - 3) + width(n - 2));
+    return slope;
+  }
+  /// Cubic Hermite interpolation of y at xq on the interval [x[i], x[i + 1]].
+  static double hermite(const std::vector<double>& x, const std::vector<double>& y,
+                        const std::vector<double>& slope, std::size_t i, double xq) {
+    const std::size_t j = i + 1;
+    const double x0 = x[i], x1 = x[j], dx = x1 - x0;
+    const double t = (xq - x0) / dx;
+    const double h00 = (1 + 2 * t) * (1 - t) * (1 - t), h10 = t * (1 - t) * (1 - t);
+    const double h01 = t * t * (3 - 2 * t), h11 = t * t * (t - 1);
+    return h00 * y[i] + h10 * dx * slope[i] + h01 * y[j] + h11 * dx * slope[j];
+  }
+  double shape_at(const std::vector<double>& values, const std::vector<double>& slopes,
+                  double alpha) const {
+    if (values.empty() || !(alpha >= alpha_.front() && alpha <= alpha_.back()))
+      return std::numeric_limits<double>::quiet_NaN();
+    const auto it = std::upper_bound(alpha_.begin(), alpha_.end(), alpha);
+    const std::size_t i = std::min<std::size_t>(std::size_t(it - alpha_.begin()), alpha_.size() - 1) - 1;
+    return hermite(alpha_, values, slopes, i, alpha);
   }
   std::vector<double> log_e_, alpha_, slope_;
+  std::vector<double> peak_, duration_, peak_slope_, duration_slope_;  // with a shape only
 };
 
 }  // namespace peendem
+
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC pop_options
+#endif

@@ -109,6 +109,39 @@ struct ImpactResult {
   double elapsed = 0;            ///< time from the touch to the state above (whole steps), s
 };
 
+/// A wall impact's normal figures in continuous time (continuous_wall_impact).
+struct NormalImpactShape {
+  double peak_normal_force = 0;  ///< N
+  double contact_duration = 0;   ///< s
+};
+
+/// The peak normal force and the duration of a sphere's impact on a flat wall at normal speed
+/// `normal_speed` (m/s), in continuous time: the normal motion on a wall is the universal
+/// dimensionless impact of restitution_map.hpp (the tangential force lies in the wall's plane
+/// and does not enter it), taken from the continuous-time map at the damping the law gives
+/// `normal_restitution` in continuous time and scaled by the impact's time t0 and force
+/// F_e(v t0). A resolved contact's own steps deliver the CoR exactly but these two only to
+/// their step (+1.2 % and -0.6 % at 64 steps for CoR 0.4). nullopt for a normal law without
+/// `impact_smoothing_power` or damping beyond the map. Gravity's share of the normal force
+/// (~1e-7 of it in a peening impact) is left out.
+template <class Law, class T>
+std::optional<NormalImpactShape> continuous_wall_impact(const Law& law, const PairProperties<T>& pair,
+                                                        double normal_restitution, T normal_speed) {
+  using Normal = typename Law::normal_law;
+  if constexpr (!requires { Normal::impact_smoothing_power; }) {
+    return std::nullopt;
+  } else {
+    require_positive("normal_speed", double(normal_speed));
+    const double alpha = law.damping.template alpha<Normal>(normal_restitution, 0);
+    const auto& map = RestitutionMap::cached<Normal>(law.damping.no_tension, 0);
+    const double peak = map.peak_force_at(alpha), duration = map.duration_at(alpha);
+    if (!std::isfinite(peak) || !std::isfinite(duration)) return std::nullopt;
+    const double k = double(law.normal.stiffness(pair)), v = double(normal_speed);
+    const double t0 = Normal::impact_time_scale(k, double(pair.effective_mass), v);
+    return NormalImpactShape{Normal::elastic_force(k, v * t0) * peak, t0 * duration};
+  }
+}
+
 /// No sampling of the state during a contact.
 struct NoSamples {
   template <class B>

@@ -2068,8 +2068,12 @@ private:
         [&](const Body<T>& b, const std::optional<Body<T>>&) { c.samples.push_back(b); });
     c.after = result.shot_after;
     c.after_time = time_ + tau + T(result.elapsed);
-    c.impact.peak_normal_force = T(result.peak_normal_force);
-    c.impact.duration = T(result.contact_duration);
+    // The peak force and duration of the model's continuous-time contact where the law has
+    // smooth variables; its steps meet them only to their step (~1 % at 64 steps).
+    const auto exact = continuous_wall_impact(law_, setup.pair, setup.normal_restitution,
+                                              c.impact.normal_speed);
+    c.impact.peak_normal_force = T(exact ? exact->peak_normal_force : result.peak_normal_force);
+    c.impact.duration = T(exact ? exact->contact_duration : result.contact_duration);
     c.impact.energy_loss = T(result.kinetic_energy_in - result.kinetic_energy_out);
     c.impact.rebound_velocity = result.rebound_velocity;
     resolved_.emplace(store_.id(i), std::move(c));
