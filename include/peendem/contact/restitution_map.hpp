@@ -276,9 +276,9 @@ public:
     // The continuous-time map serves dt-sampled contacts, whose CoR the scheme misses by
     // percents, so it takes a coarser table: for Hertz its inverse delivers the CoR asked for
     // within 2e-5 relative with tension and 6.4e-5 without (e = 0.005 to 0.9999; the
-    // interpolation's error, continuous_rebound's own is ~1e-10), and each builds in ~5 ms
-    // (0.02 would give 4e-6 in 9-13 ms). The discrete maps stay fine: their CoR is the exact
-    // claim.
+    // interpolation's error, continuous_rebound's own is ~1e-10), and each builds in 5-7 ms
+    // with its peak forces and durations (0.02 would give 4e-6 in about twice that). The
+    // discrete maps stay fine: their CoR is the exact claim.
     const double u_max = std::log1p(60.0);
     const double max_step_log_e = steps_per_contact > 0 ? 0.01 : 0.05;
     struct Node {
@@ -328,9 +328,10 @@ public:
   /// of a normal law with `impact_smoothing_power`).
   [[nodiscard]] bool has_impact_shape() const noexcept { return !peak_.empty(); }
   /// The continuous-time impact's peak normal force over F_e(d0) at damping alpha (cubic
-  /// interpolation; ~1e-6 relative), alpha within the map's range; NaN without a shape.
+  /// interpolation, within 1e-5), alpha within the map's range; NaN without a shape.
   [[nodiscard]] double peak_force_at(double alpha) const { return shape_at(peak_, peak_slope_, alpha); }
-  /// Its contact duration over t0 (as peak_force_at).
+  /// Its contact duration over t0 (as peak_force_at; without tension ~1e-3 for alpha below
+  /// ~0.1, where the end moves as alpha^(4/5)).
   [[nodiscard]] double duration_at(double alpha) const {
     return shape_at(duration_, duration_slope_, alpha);
   }
