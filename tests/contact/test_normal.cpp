@@ -18,9 +18,9 @@ TEST_CASE_TEMPLATE("Hertz force: scalar and batch evaluate the same text", T, do
   const B g = HertzNormal::damping_scale(B(T(2.0)), B::load_aligned(overlaps));
   for (std::size_t i = 0; i < B::size; ++i) {
     const T d = overlaps[i];
-    CHECK(f.get(i) == doctest::Approx(double(T(3.5e7) * d * std::sqrt(d))).epsilon(1e-6));
+    CHECK(f.get(i) == doctest::Approx(double(T(3.5e7) * d * std::sqrt(d))).epsilon(1e-6).scale(0));
     CHECK(HertzNormal::elastic_force(T(3.5e7), d) == f.get(i));
-    CHECK(g.get(i) == doctest::Approx(2.0 * std::pow(double(d), 0.25)).epsilon(1e-5));
+    CHECK(g.get(i) == doctest::Approx(2.0 * std::pow(double(d), 0.25)).epsilon(1e-5).scale(0));
   }
 }
 
@@ -33,19 +33,19 @@ TEST_CASE("linear spring-dashpot impact: duration pi sqrt(m/k) and exact CoR wit
   const auto setup = impact_at_touch<double>(shot, std::nullopt, pair, 10.0, 90, 1.0, 1.0, 0.0);
   ContactLaw<LinearNormal, NoDamping> elastic{LinearNormal(k)};
   const auto r = simulate_impact(elastic, setup, FixedStep{t_c / 400, 0.5});
-  CHECK(r.contact_duration == doctest::Approx(t_c).epsilon(1e-3));
-  CHECK(r.max_overlap == doctest::Approx(10.0 * std::sqrt(shot.mass / k)).epsilon(1e-4));
-  CHECK(r.cor_normal == doctest::Approx(1.0).epsilon(1e-6));
+  CHECK(r.contact_duration == doctest::Approx(t_c).epsilon(1e-3).scale(0));
+  CHECK(r.max_overlap == doctest::Approx(10.0 * std::sqrt(shot.mass / k)).epsilon(1e-4).scale(0));
+  CHECK(r.cor_normal == doctest::Approx(1.0).epsilon(1e-6).scale(0));
   for (double e : {0.2, 0.5, 0.9}) {
     CAPTURE(e);
     const auto damped = impact_at_touch<double>(shot, std::nullopt, pair, 10.0, 90, e, e, 0.0);
     // Tsuji's beta is the closed form of the linear dashpot: exact in continuous time.
     ContactLaw<LinearNormal, TsujiDamping> tsuji{LinearNormal(k)};
     CHECK(simulate_impact(tsuji, damped, FixedStep{t_c / 4000, 0.5}).cor_normal ==
-          doctest::Approx(e).epsilon(2e-3));
+          doctest::Approx(e).epsilon(2e-3).scale(0));
     ContactLaw<LinearNormal, ExactRestitution> exact{LinearNormal(k)};
     exact.damping.no_tension = true;
-    CHECK(simulate_impact(exact, damped, ResolvedContact{64}).cor_normal == doctest::Approx(e).epsilon(1e-4));
+    CHECK(simulate_impact(exact, damped, ResolvedContact{64}).cor_normal == doctest::Approx(e).epsilon(1e-4).scale(0));
   }
   CHECK_THROWS_WITH_AS(LinearNormal(-1.0), doctest::Contains("stiffness"), peendem::invalid_argument);
 }

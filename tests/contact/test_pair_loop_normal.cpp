@@ -28,8 +28,8 @@ TEST_CASE("closed form: Tsuji-damped Hertz force of one approaching pair") {
   const double alpha = std::sqrt(5.0) * std::abs(tsuji_beta(0.5));
   const double fn = k * std::pow(delta, 1.5) +
                     alpha * std::sqrt(props.effective_mass * k) * std::pow(delta, 0.25) * approach;
-  CHECK(st.force[1].x() == doctest::Approx(fn).epsilon(1e-12));
-  CHECK(st.force[0].x() == doctest::Approx(-fn).epsilon(1e-12));
+  CHECK(st.force[1].x() == doctest::Approx(fn).epsilon(1e-12).scale(0));
+  CHECK(st.force[0].x() == doctest::Approx(-fn).epsilon(1e-12).scale(0));
   CHECK(st.force[1].y() == 0.0);
 }
 

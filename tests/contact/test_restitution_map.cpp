@@ -46,28 +46,28 @@ TEST_CASE("continuous rebound: the linear law's closed forms, with and without t
     const double zeta = alpha / 2, w = std::sqrt(1 - zeta * zeta);
     double duration = 0;
     const double with_tension = continuous_rebound<LinearNormal>(alpha, false, &duration);
-    CHECK(with_tension == doctest::Approx(std::exp(-std::numbers::pi * zeta / w)).epsilon(1e-9));
+    CHECK(with_tension == doctest::Approx(std::exp(-std::numbers::pi * zeta / w)).epsilon(1e-6).scale(0));
     // The end's time is ill-conditioned where the rebound is slow (7e-5 at alpha = 1.9).
-    CHECK(duration == doctest::Approx(std::numbers::pi / w).epsilon(1e-6));
+    CHECK(duration == doctest::Approx(std::numbers::pi / w).epsilon(1e-6).scale(0));
     const double wt = std::numbers::pi + std::atan2(-2 * zeta * w, 1 - 2 * zeta * zeta);
     const double rebound = -std::exp(-zeta * wt / w) * (std::cos(wt) - zeta * std::sin(wt) / w);
     CHECK(continuous_rebound<LinearNormal>(alpha, true, &duration) ==
-          doctest::Approx(rebound).epsilon(1e-9));
-    CHECK(duration == doctest::Approx(wt / w).epsilon(1e-6));
+          doctest::Approx(rebound).epsilon(1e-9).scale(0));
+    CHECK(duration == doctest::Approx(wt / w).epsilon(1e-6).scale(0));
   }
 }
 
 TEST_CASE("continuous rebound: Hertz, elastic duration and an independent fine RK4") {
   double duration = 0;
-  CHECK(continuous_rebound<HertzNormal>(0.0, false, &duration) == doctest::Approx(1.0).epsilon(1e-9));
-  CHECK(duration == doctest::Approx(HertzNormal::elastic_duration_in_time_scales).epsilon(1e-9));
+  CHECK(continuous_rebound<HertzNormal>(0.0, false, &duration) == doctest::Approx(1.0).epsilon(1e-9).scale(0));
+  CHECK(duration == doctest::Approx(HertzNormal::elastic_duration_in_time_scales).epsilon(1e-9).scale(0));
   for (bool no_tension : {false, true})
     for (double alpha : {0.05, 0.3, 0.8, 1.5}) {
       CAPTURE(no_tension);
       CAPTURE(alpha);
       // The reference's own error (its end falls on a step of 2e-5) is below 4e-7 here.
       CHECK(continuous_rebound<HertzNormal>(alpha, no_tension) ==
-            doctest::Approx(rk4_rebound(alpha, no_tension)).epsilon(1e-6));
+            doctest::Approx(rk4_rebound(alpha, no_tension)).epsilon(1e-6).scale(0));
     }
   // Damping that holds the bodies: no rebound to speak of.
   CHECK(continuous_rebound<HertzNormal>(4.0, false) < 1e-6);
@@ -76,7 +76,7 @@ TEST_CASE("continuous rebound: Hertz, elastic duration and an independent fine R
 TEST_CASE("continuous impact: the peak force against closed forms and a fine RK4") {
   // Elastic Hertz: D_max = (5/4)^(2/5), so F_max = D_max^(3/2) = (5/4)^(3/5).
   CHECK(continuous_impact<HertzNormal>(0.0, false).peak_force ==
-        doctest::Approx(std::pow(1.25, 0.6)).epsilon(1e-9));
+        doctest::Approx(std::pow(1.25, 0.6)).epsilon(1e-9).scale(0));
   // Linear law with tension: F = D + alpha D' on the closed-form D(t), sampled finely.
   for (double alpha : {0.5, 1.0}) {
     CAPTURE(alpha);
@@ -89,7 +89,7 @@ TEST_CASE("continuous impact: the peak force against closed forms and a fine RK4
       peak = std::max(peak, d + alpha * v);
     }
     CHECK(continuous_impact<LinearNormal>(alpha, false).peak_force ==
-          doctest::Approx(peak).epsilon(1e-9));
+          doctest::Approx(peak).epsilon(1e-9).scale(0));
   }
   for (bool no_tension : {false, true})
     for (double alpha : {0.3, 0.8, 1.5}) {
@@ -98,7 +98,7 @@ TEST_CASE("continuous impact: the peak force against closed forms and a fine RK4
       double peak = 0;
       (void)rk4_rebound(alpha, no_tension, &peak);
       CHECK(continuous_impact<HertzNormal>(alpha, no_tension).peak_force ==
-            doctest::Approx(peak).epsilon(1e-6));
+            doctest::Approx(peak).epsilon(1e-6).scale(0));
     }
 }
 
@@ -110,10 +110,10 @@ TEST_CASE("continuous map: the impact's peak force and duration between its node
       CAPTURE(no_tension);
       CAPTURE(alpha);
       const ContinuousImpact direct = continuous_impact<HertzNormal>(alpha, no_tension);
-      CHECK(map.peak_force_at(alpha) == doctest::Approx(direct.peak_force).epsilon(1e-5));
+      CHECK(map.peak_force_at(alpha) == doctest::Approx(direct.peak_force).epsilon(1e-5).scale(0));
       // Without tension the end moves as alpha^(4/5) near zero: ~1e-3 there, below elsewhere.
       CHECK(map.duration_at(alpha) ==
-            doctest::Approx(direct.duration).epsilon(no_tension && alpha < 0.1 ? 2e-3 : 1e-5));
+            doctest::Approx(direct.duration).epsilon(no_tension && alpha < 0.1 ? 2e-3 : 1e-5).scale(0));
     }
     CHECK(std::isnan(map.peak_force_at(-0.1)));
   }
@@ -134,8 +134,8 @@ TEST_CASE("Tsuji's recipe in continuous time reproduces validation.md's table") 
   for (const auto& row : rows) {
     CAPTURE(row.e);
     const double alpha = TsujiDamping{}.alpha<HertzNormal>(row.e);
-    CHECK(with_tension.restitution(alpha) == doctest::Approx(row.tension).epsilon(2e-3));
-    CHECK(without.restitution(alpha) == doctest::Approx(row.no_tension).epsilon(2e-3));
+    CHECK(with_tension.restitution(alpha) == doctest::Approx(row.tension).epsilon(2e-3).scale(0));
+    CHECK(without.restitution(alpha) == doctest::Approx(row.no_tension).epsilon(2e-3).scale(0));
   }
 }
 
@@ -146,8 +146,9 @@ TEST_CASE("continuous map agrees with an independent RK4 integration") {
       CAPTURE(no_tension);
       CAPTURE(alpha);
       const double reference = rk4_rebound(alpha, no_tension);
-      if (reference < map.min_restitution()) continue;
-      CHECK(map.restitution(alpha) == doctest::Approx(reference).epsilon(1e-3));
+      // Below the useful range (and the reference, capped at t = 40, has not ended there).
+      if (reference < RestitutionMap::smallest_restitution) continue;
+      CHECK(map.restitution(alpha) == doctest::Approx(reference).epsilon(1e-3).scale(0));
     }
   }
 }
@@ -168,8 +169,10 @@ TEST_CASE("inverse map: the alpha it returns delivers the CoR asked for") {
         const double delivered = steps > 0
                                      ? dimensionless_rebound<HertzNormal>(alpha, no_tension, steps)
                                      : continuous_rebound<HertzNormal>(alpha, no_tension);
-        // Continuous time: the table's interpolation, at most 6.4e-5 over e in [0.005, 1).
-        CHECK(delivered == doctest::Approx(e).epsilon(steps > 0 ? 2e-4 : 1e-4));
+        // Continuous time: the table's interpolation, at most 6.4e-5 over e in [0.005, 1). A
+        // discrete scheme's e(alpha) has kinks where the step that ends the contact changes:
+        // up to 8.7e-4 here (100 steps, e = 0.1), 2.9e-4 at 13 steps and e = 0.999.
+        CHECK(delivered == doctest::Approx(e).epsilon(steps > 0 ? 1e-3 : 1e-4).scale(0));
       }
     }
 }
@@ -180,7 +183,7 @@ TEST_CASE("linear law: map with tension equals the closed form e = exp(-pi zeta 
     const double alpha = map.alpha(e);  // alpha = 2 zeta
     const double zeta = alpha / 2;
     CHECK(std::exp(-std::numbers::pi * zeta / std::sqrt(1 - zeta * zeta)) ==
-          doctest::Approx(e).epsilon(1e-5));
+          doctest::Approx(e).epsilon(1e-5).scale(0));
   }
 }
 

@@ -19,7 +19,7 @@ using peendem_test::message_of;
 TEST_CASE_TEMPLATE("material stores and derives shear modulus", T, double, float) {
   const Material<T> m(T(200e9), T(0.3), T(7800));
   CHECK(m.youngs_modulus() == T(200e9));
-  CHECK(m.shear_modulus() == doctest::Approx(200e9 / 2.6).epsilon(1e-6));
+  CHECK(m.shear_modulus() == doctest::Approx(200e9 / 2.6).epsilon(1e-6).scale(0));
   CHECK_FALSE(m.rigid());
 }
 
@@ -54,13 +54,13 @@ TEST_CASE_TEMPLATE("effective properties: sphere-sphere and sphere-wall", T, dou
   const double e_expect = 1.0 / ((1 - 0.09) / 200e9 + (1 - 0.0625) / 70e9);
   const double g1 = 200e9 / 2.6, g2 = 70e9 / 2.5;
   const double g_expect = 1.0 / ((2 - 0.3) / g1 + (2 - 0.25) / g2);
-  CHECK(double(p.effective_youngs_modulus) == doctest::Approx(e_expect).epsilon(1e-6));
-  CHECK(double(p.effective_shear_modulus) == doctest::Approx(g_expect).epsilon(1e-6));
-  CHECK(double(p.effective_radius) == doctest::Approx(0.75e-3).epsilon(1e-6));
-  CHECK(double(p.effective_mass) == doctest::Approx(2e-5 * 5e-4 / (5.2e-4)).epsilon(1e-6));
+  CHECK(double(p.effective_youngs_modulus) == doctest::Approx(e_expect).epsilon(1e-6).scale(0));
+  CHECK(double(p.effective_shear_modulus) == doctest::Approx(g_expect).epsilon(1e-6).scale(0));
+  CHECK(double(p.effective_radius) == doctest::Approx(0.75e-3).epsilon(1e-6).scale(0));
+  CHECK(double(p.effective_mass) == doctest::Approx(2e-5 * 5e-4 / (5.2e-4)).epsilon(1e-6).scale(0));
 
   const auto w = peendem::sphere_wall(a, r1, m1, b);
-  CHECK(double(w.effective_youngs_modulus) == doctest::Approx(e_expect).epsilon(1e-6));
+  CHECK(double(w.effective_youngs_modulus) == doctest::Approx(e_expect).epsilon(1e-6).scale(0));
   CHECK(w.effective_radius == r1);
   CHECK(w.effective_mass == m1);
 }
@@ -68,13 +68,13 @@ TEST_CASE_TEMPLATE("effective properties: sphere-sphere and sphere-wall", T, dou
 TEST_CASE("the paper's shot on the steel target: E* = 1.0989e11 Pa") {
   const auto steel = Material<double>::steel();
   const double r = 0.29e-3, m = peendem::sphere_mass(r, 7800.0);
-  CHECK(m == doctest::Approx(7.9685e-7).epsilon(1e-4));
+  CHECK(m == doctest::Approx(7.9685e-7).epsilon(1e-4).scale(0));
   const auto w = peendem::sphere_wall(steel, r, m, steel);
-  CHECK(w.effective_youngs_modulus == doctest::Approx(1.0989e11).epsilon(1e-4));
+  CHECK(w.effective_youngs_modulus == doctest::Approx(1.0989e11).epsilon(1e-4).scale(0));
   // A rigid wall keeps only the shot's compliance: E* = E/(1-nu^2).
   const Material<double> rigid(std::numeric_limits<double>::infinity(), 0.3, 7800);
   const auto wr = peendem::sphere_wall(steel, r, m, rigid);
-  CHECK(wr.effective_youngs_modulus == doctest::Approx(200e9 / 0.91).epsilon(1e-12));
+  CHECK(wr.effective_youngs_modulus == doctest::Approx(200e9 / 0.91).epsilon(1e-12).scale(0));
   CHECK_THROWS_AS(peendem::sphere_wall(rigid, r, m, rigid), peendem::invalid_argument);
 }
 

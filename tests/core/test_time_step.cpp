@@ -11,7 +11,7 @@ using peendem::Material;
 TEST_CASE_TEMPLATE("Rayleigh step of the paper's shot is 3.1346e-7 s", T, double, float) {
   const auto steel = Material<T>::steel();
   const T tr = peendem::rayleigh_time_step(T(0.29e-3), steel);
-  CHECK(double(tr) == doctest::Approx(3.1346e-7).epsilon(1e-4));
+  CHECK(double(tr) == doctest::Approx(3.1346e-7).epsilon(1e-4).scale(0));
   CHECK_THROWS_AS(peendem::rayleigh_time_step(T(-1), steel), peendem::invalid_argument);
 }
 
@@ -28,15 +28,15 @@ TEST_CASE("Hertz impact of the paper's shot matches scene.md's table") {
   for (const auto& row : rows) {
     CAPTURE(row.v);
     const auto h = peendem::hertz_impact(p, row.v);
-    CHECK(h.max_overlap == doctest::Approx(row.d_max).epsilon(2e-4));
-    CHECK(h.peak_force == doctest::Approx(row.f_max).epsilon(2e-4));
-    CHECK(h.contact_duration == doctest::Approx(row.t_c).epsilon(2e-4));
+    CHECK(h.max_overlap == doctest::Approx(row.d_max).epsilon(2e-4).scale(0));
+    CHECK(h.peak_force == doctest::Approx(row.f_max).epsilon(2e-4).scale(0));
+    CHECK(h.contact_duration == doctest::Approx(row.t_c).epsilon(2e-4).scale(0));
     // energy identity 1/2 m* v^2 = 2/5 F_max d_max
     CHECK(0.5 * m * row.v * row.v == doctest::Approx(0.4 * h.peak_force * h.max_overlap));
   }
   const double tr = peendem::rayleigh_time_step(r, steel);
   CHECK(peendem::steps_per_contact(peendem::hertz_contact_duration(p, 100.0), 0.2 * tr) ==
-        doctest::Approx(12.9).epsilon(5e-3));
+        doctest::Approx(12.9).epsilon(5e-3).scale(0));
   CHECK_THROWS_AS(peendem::hertz_impact(p, 0.0), peendem::invalid_argument);
   CHECK_THROWS_AS(peendem::steps_per_contact(1e-6, -1.0), peendem::invalid_argument);
 }
@@ -65,8 +65,8 @@ TEST_CASE("Hertz closed forms reproduce Chung & Ooi tests 1-3") {
                             : peendem::sphere_wall(mat, row.radius, m, rigid);
     const double v = row.pair ? 2 * row.speed : row.speed;
     const auto h = peendem::hertz_impact(p, v);
-    CHECK(h.max_overlap == doctest::Approx(row.d_max).epsilon(5e-4));
-    CHECK(h.peak_force == doctest::Approx(row.f_max).epsilon(5e-4));
-    CHECK(h.contact_duration == doctest::Approx(row.t_c).epsilon(5e-4));
+    CHECK(h.max_overlap == doctest::Approx(row.d_max).epsilon(5e-4).scale(0));
+    CHECK(h.peak_force == doctest::Approx(row.f_max).epsilon(5e-4).scale(0));
+    CHECK(h.contact_duration == doctest::Approx(row.t_c).epsilon(5e-4).scale(0));
   }
 }

@@ -53,7 +53,7 @@ TEST_CASE_TEMPLATE("Poisson emission count follows the mass flow rate", T, doubl
   auto p = peendem::paper_nozzle_parameters<T>();
   p.seed = 7;
   CircularNozzle<T> nozzle(p);
-  CHECK(double(nozzle.emission_rate()) == doctest::Approx(paper_rate()).epsilon(1e-5));
+  CHECK(double(nozzle.emission_rate()) == doctest::Approx(paper_rate()).epsilon(1e-5).scale(0));
   const double duration = 0.1;
   const auto shots = run(nozzle, duration, 1e-4);
   const double expected = paper_rate() * duration;  // ~19350
@@ -71,8 +71,8 @@ TEST_CASE_TEMPLATE("Poisson emission count follows the mass flow rate", T, doubl
   }
   const double n = double(shots.size() - 1), mean = sum / n;
   const double cv = std::sqrt(sum2 / n - mean * mean) / mean;
-  CHECK(mean * paper_rate() == doctest::Approx(1.0).epsilon(4.0 / std::sqrt(n)));
-  CHECK(cv == doctest::Approx(1.0).epsilon(0.05));
+  CHECK(mean * paper_rate() == doctest::Approx(1.0).epsilon(4.0 / std::sqrt(n)).scale(0));
+  CHECK(cv == doctest::Approx(1.0).epsilon(0.05).scale(0));
 }
 
 TEST_CASE_TEMPLATE("regular emission gives the exact count and times", T, double, float) {
@@ -87,7 +87,7 @@ TEST_CASE_TEMPLATE("regular emission gives the exact count and times", T, double
   CHECK(shots.size() == static_cast<std::size_t>(std::floor(0.012345 * rate)));
   const double tol = std::is_same_v<T, float> ? 1e-9 : 1e-15;
   for (std::size_t k = 0; k < shots.size(); ++k)
-    REQUIRE(shots[k].time == doctest::Approx(1e-3 + double(k + 1) / rate).epsilon(tol));
+    REQUIRE(shots[k].time == doctest::Approx(1e-3 + double(k + 1) / rate).epsilon(tol));  // s, absolute
 }
 
 TEST_CASE("emitted centres are uniform in the exit disc, directions in the cone") {
@@ -110,7 +110,7 @@ TEST_CASE("emitted centres are uniform in the exit disc, directions in the cone"
     CHECK(radial <= rho * (1 + 1e-12));
     if (radial < rho / std::sqrt(2.0)) ++inner_half_area;
     const Vec d = s.velocity.normalized();
-    CHECK(s.velocity.norm() == doctest::Approx(100.0).epsilon(1e-12));
+    CHECK(s.velocity.norm() == doctest::Approx(100.0).epsilon(1e-12).scale(0));
     CHECK(d.dot(axis) >= cos_beta - 1e-12);
     if (d.dot(axis) > 0.5 * (1 + cos_beta)) ++inner_half_solid_angle;
     direction_sum += d;
@@ -147,7 +147,7 @@ TEST_CASE("speed spread: truncated normal around the mean speed") {
   const double phi3 = std::exp(-4.5) / std::sqrt(2 * std::numbers::pi);
   const double truncated_sd = std::sqrt(1 - 6 * phi3 / std::erf(3 / std::sqrt(2.0)));
   CHECK(std::abs(mean - 80.0) < 4 * 8.0 / std::sqrt(n));
-  CHECK(sd == doctest::Approx(8.0 * truncated_sd).epsilon(0.04));
+  CHECK(sd == doctest::Approx(8.0 * truncated_sd).epsilon(0.04).scale(0));
 }
 
 TEST_CASE("no two shots overlap at emission, even in a congested nozzle") {

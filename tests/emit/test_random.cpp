@@ -53,10 +53,10 @@ TEST_CASE("exponential, normal and disc variates have the right moments") {
   // Exponential(1): mean 1, E[x^2] = 2. Normal: mean 0, variance 1, E[z^4] = 3.
   // Uniform disc: E[r^2] = 1/2. Tolerances ~5 standard errors.
   const double se = 1 / std::sqrt(double(n));
-  CHECK(e1 / n == doctest::Approx(1.0).epsilon(5 * se));
-  CHECK(e2 / n == doctest::Approx(2.0).epsilon(5 * std::sqrt(20.0) / 2 * se));
+  CHECK(e1 / n == doctest::Approx(1.0).epsilon(5 * se).scale(0));
+  CHECK(e2 / n == doctest::Approx(2.0).epsilon(5 * std::sqrt(20.0) / 2 * se).scale(0));
   CHECK(std::abs(z1 / n) < 5 * se);
-  CHECK(z2 / n == doctest::Approx(1.0).epsilon(5 * std::sqrt(2.0) * se));
-  CHECK(z4 / n == doctest::Approx(3.0).epsilon(5 * std::sqrt(96.0) / 3 * se));
-  CHECK(r2 / n == doctest::Approx(0.5).epsilon(5 * 0.58 * se));
+  CHECK(z2 / n == doctest::Approx(1.0).epsilon(5 * std::sqrt(2.0) * se).scale(0));
+  CHECK(z4 / n == doctest::Approx(3.0).epsilon(5 * std::sqrt(96.0) / 3 * se).scale(0));
+  CHECK(r2 / n == doctest::Approx(0.5).epsilon(5 * 0.58 * se).scale(0));
 }

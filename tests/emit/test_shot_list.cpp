@@ -51,9 +51,9 @@ TEST_CASE_TEMPLATE("shot list emits in time order, each once, advanced ballistic
   CHECK(got[2].x == T(4));
   // z(t) = z0 + vz dt - g dt^2 / 2, vz(t) = vz0 - g dt for the first shot, dt = 1e-3.
   const double dt = 1e-3;
-  CHECK(double(got[0].z) == doctest::Approx(1 - 10 * dt - 0.5 * 9.81 * dt * dt).epsilon(1e-6));
-  CHECK(double(got[0].vz) == doctest::Approx(-10 - 9.81 * dt).epsilon(1e-6));
-  CHECK(double(got[1].z) == doctest::Approx(1.0).epsilon(1e-7));  // emitted exactly at 2e-3
+  CHECK(double(got[0].z) == doctest::Approx(1 - 10 * dt - 0.5 * 9.81 * dt * dt).epsilon(1e-6).scale(0));
+  CHECK(double(got[0].vz) == doctest::Approx(-10 - 9.81 * dt).epsilon(1e-6).scale(0));
+  CHECK(double(got[1].z) == doctest::Approx(1.0).epsilon(1e-7).scale(0));  // emitted exactly at 2e-3
   CHECK(got[0].time == T(1e-3));
   list.emit_until(T(1), sink);
   REQUIRE(got.size() == 4);

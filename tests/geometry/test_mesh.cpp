@@ -205,7 +205,7 @@ TEST_CASE("a finely tessellated box (welded from per-face grids) gives the conta
     const V c(u(rng), u(rng), 0.2e-3);
     const auto found = mesh.contacts(c, r);
     REQUIRE(found.size() == 1);
-    CHECK(found[0].overlap == doctest::Approx(0.09e-3).epsilon(1e-9));
+    CHECK(found[0].overlap == doctest::Approx(0.09e-3).epsilon(1e-9).scale(0));
   }
 }
 

@@ -25,7 +25,7 @@ using peendem_test::parameter_and_message_of;
 
 template <class T>
 void check_vector(const V3<T>& actual, const V3<T>& expected, double tolerance) {
-  for (int i = 0; i < 3; ++i) CHECK(double(actual[i]) == doctest::Approx(double(expected[i])).epsilon(tolerance));
+  for (int i = 0; i < 3; ++i) CHECK(double(actual[i]) == doctest::Approx(double(expected[i])).epsilon(tolerance));  // components near 0: absolute
 }
 }  // namespace
 
@@ -35,20 +35,20 @@ TEST_CASE_TEMPLATE("plane: overlap, normal and point by hand", T, double, float)
   CHECK(plane.normal() == V3<T>(0, 0, 1));
   const auto c = plane.contact(V3<T>(T(0.3), T(-0.2), T(1.25)), T(0.5));
   CHECK(c.touching());
-  CHECK(double(c.overlap) == doctest::Approx(0.25).epsilon(1e-6));
+  CHECK(double(c.overlap) == doctest::Approx(0.25).epsilon(1e-6).scale(0));
   check_vector<T>(c.normal, V3<T>(0, 0, 1), 1e-6);
   check_vector<T>(c.point, V3<T>(T(0.3), T(-0.2), T(1)), 1e-6);
   // Centre behind: the half-space is solid, overlap = r + depth.
-  CHECK(double(plane.contact(V3<T>(5, 5, T(0.5)), T(0.25)).overlap) == doctest::Approx(0.75).epsilon(1e-6));
+  CHECK(double(plane.contact(V3<T>(5, 5, T(0.5)), T(0.25)).overlap) == doctest::Approx(0.75).epsilon(1e-6).scale(0));
   // Out of contact: minus the gap.
   const auto far = plane.contact(V3<T>(0, 0, 3), T(0.5));
   CHECK_FALSE(far.touching());
-  CHECK(double(far.overlap) == doctest::Approx(-1.5).epsilon(1e-6));
+  CHECK(double(far.overlap) == doctest::Approx(-1.5).epsilon(1e-6).scale(0));
 
   // Tilted plane through the origin, normal (1,1,0)/sqrt2; centre (1,2,7): s = 3/sqrt2.
   const Plane<T> tilted(V3<T>::Zero(), V3<T>(1, 1, 0));
   const auto t = tilted.contact(V3<T>(1, 2, 7), T(3));
-  CHECK(double(t.overlap) == doctest::Approx(3 - 3 / std::sqrt(2.0)).epsilon(1e-6));
+  CHECK(double(t.overlap) == doctest::Approx(3 - 3 / std::sqrt(2.0)).epsilon(1e-6).scale(0));
   check_vector<T>(t.point, V3<T>(T(-0.5), T(0.5), T(7)), 1e-6);
 }
 
@@ -76,25 +76,25 @@ TEST_CASE_TEMPLATE("rectangle: face, edge and corner regions by hand", T, double
 
   const auto face = rect.contact(V3<T>(T(1.5), T(-0.5), T(0.4)), T(1));
   CHECK(face.feature == Rectangle<T>::face_feature);
-  CHECK(double(face.overlap) == doctest::Approx(0.6).epsilon(1e-6));
+  CHECK(double(face.overlap) == doctest::Approx(0.6).epsilon(1e-6).scale(0));
   check_vector<T>(face.point, V3<T>(T(1.5), T(-0.5), 0), 1e-6);
 
   // Beyond the +u edge: nearest point (2, 0.5, 0), distance sqrt(0.3^2 + 0.4^2) = 0.5.
   const auto edge = rect.contact(V3<T>(T(2.3), T(0.5), T(0.4)), T(1));
   CHECK(edge.feature == 3 * 2 + 1);
-  CHECK(double(edge.overlap) == doctest::Approx(0.5).epsilon(1e-6));
+  CHECK(double(edge.overlap) == doctest::Approx(0.5).epsilon(1e-6).scale(0));
   check_vector<T>(edge.normal, V3<T>(T(0.6), 0, T(0.8)), 1e-6);
   check_vector<T>(edge.point, V3<T>(2, T(0.5), 0), 1e-6);
 
   // Beyond the (+u, +v) corner: offset (0.3, 0.4, 1.2), distance 1.3.
   const auto corner = rect.contact(V3<T>(T(2.3), T(1.4), T(1.2)), T(1.5));
   CHECK(corner.feature == 3 * 2 + 2);
-  CHECK(double(corner.overlap) == doctest::Approx(0.2).epsilon(1e-5));
+  CHECK(double(corner.overlap) == doctest::Approx(0.2).epsilon(1e-5).scale(0));
   check_vector<T>(corner.normal, V3<T>(T(0.3 / 1.3), T(0.4 / 1.3), T(1.2 / 1.3)), 1e-6);
   check_vector<T>(corner.point, rect.corner(2), 1e-6);
 
   // Behind, within the extent: solid like a plane. Behind, beyond an edge: the edge.
-  CHECK(double(rect.contact(V3<T>(0, 0, T(-0.2)), T(0.5)).overlap) == doctest::Approx(0.7).epsilon(1e-6));
+  CHECK(double(rect.contact(V3<T>(0, 0, T(-0.2)), T(0.5)).overlap) == doctest::Approx(0.7).epsilon(1e-6).scale(0));
   const auto behind_edge = rect.contact(V3<T>(-2.3, 0, -0.4), T(1));
   CHECK(behind_edge.feature == 0 * 3 + 1);
   check_vector<T>(behind_edge.normal, V3<T>(T(-0.6), 0, T(-0.8)), 1e-6);
@@ -107,27 +107,27 @@ TEST_CASE_TEMPLATE("box: faces, edges, corners and the push-out from inside by h
 
   const auto top = box.contact(V3<T>(T(0.001), T(0.002), T(0.2e-3)), r);
   CHECK(top.feature == Box<T>::feature_of(BoxFace::plus_z));
-  CHECK(double(top.overlap) == doctest::Approx(0.09e-3).epsilon(1e-4));
+  CHECK(double(top.overlap) == doctest::Approx(0.09e-3).epsilon(1e-4).scale(0));
   check_vector<T>(top.normal, V3<T>(0, 0, 1), 1e-6);
   check_vector<T>(top.point, V3<T>(T(0.001), T(0.002), 0), 1e-6);
 
   // Over the +x top edge: offset (0.12, 0, 0.16) mm, distance 0.2 mm.
   const auto edge = box.contact(V3<T>(T(0.01512), T(0.003), T(0.16e-3)), r);
   CHECK(edge.feature == 9 * 2 + 3 * 1 + 2);
-  CHECK(double(edge.overlap) == doctest::Approx(0.09e-3).epsilon(1e-3));
+  CHECK(double(edge.overlap) == doctest::Approx(0.09e-3).epsilon(1e-3).scale(0));
   check_vector<T>(edge.normal, V3<T>(T(0.6), 0, T(0.8)), 1e-4);
 
   // Off the (-x, -y, top) corner: offset (-1, -2, 2) * 0.05 mm, distance 0.15 mm.
   const auto corner = box.contact(V3<T>(T(-0.01505), T(-0.0151), T(0.1e-3)), r);
   CHECK(corner.feature == 9 * 0 + 3 * 0 + 2);
-  CHECK(double(corner.overlap) == doctest::Approx(0.14e-3).epsilon(1e-3));
+  CHECK(double(corner.overlap) == doctest::Approx(0.14e-3).epsilon(1e-3).scale(0));
   check_vector<T>(corner.normal, V3<T>(T(-1.0 / 3), T(-2.0 / 3), T(2.0 / 3)), 1e-4);
   check_vector<T>(corner.point, V3<T>(T(-0.015), T(-0.015), 0), 1e-6);
 
   // Inside, 1 mm below the top and 5 mm from +y: out through the top, overlap r + 1 mm.
   const auto inside = box.contact(V3<T>(0, T(0.010), T(-0.001)), r);
   CHECK(inside.feature == Box<T>::feature_of(BoxFace::plus_z));
-  CHECK(double(inside.overlap) == doctest::Approx(0.29e-3 + 1e-3).epsilon(1e-4));
+  CHECK(double(inside.overlap) == doctest::Approx(0.29e-3 + 1e-3).epsilon(1e-4).scale(0));
   check_vector<T>(inside.normal, V3<T>(0, 0, 1), 1e-6);
   check_vector<T>(inside.point, V3<T>(0, T(0.010), 0), 1e-6);
   // Inside, nearest face -y.
@@ -203,8 +203,8 @@ TEST_CASE("box: contact matches brute-force sampling of the surface") {
     CHECK(((contact.point - lo).cwiseAbs().minCoeff() < 1e-12 || (contact.point - hi).cwiseAbs().minCoeff() < 1e-12));
     CHECK(distance <= nearest + 1e-12);
     CHECK(distance >= nearest - h);
-    CHECK(contact.overlap == doctest::Approx(inside ? r + distance : r - distance).epsilon(1e-12));
-    CHECK(contact.normal.norm() == doctest::Approx(1).epsilon(1e-12));
+    CHECK(contact.overlap == doctest::Approx(inside ? r + distance : r - distance).epsilon(1e-12).scale(0));
+    CHECK(contact.normal.norm() == doctest::Approx(1).epsilon(1e-12).scale(0));
     // The normal points from the wall toward the centre outside, outward (away from it) inside.
     const V expected = inside ? V(contact.point - c) : V(c - contact.point);
     CHECK((contact.normal - expected / expected.norm()).norm() < 1e-9);

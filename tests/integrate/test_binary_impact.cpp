@@ -77,7 +77,7 @@ TEST_CASE("elastic normal impact: overlap, force and duration within 0.5% at 40+
                                        relative_error(r.peak_normal_force, hz.peak_force),
                                        relative_error(r.contact_duration, hz.contact_duration)});
           CHECK(err < 5e-3);
-          CHECK(r.cor_normal == doctest::Approx(1.0).epsilon(1e-3));
+          CHECK(r.cor_normal == doctest::Approx(1.0).epsilon(1e-3).scale(0));
           worst = std::max(worst, err);
         }
         CHECK(worst < previous * 1.05);  // the error falls (or stays at round-off) as dt shrinks
@@ -126,10 +126,10 @@ TEST_CASE("TsujiDamping: exact with tension at fine steps, over-rebounds without
     HertzTsuji law;
     const auto fine = FixedStep{hz.contact_duration / 1000, 0.5};
     CHECK(impact(c, law, fine, 100.0, 90, row.e, row.e).cor_normal ==
-          doctest::Approx(row.e).epsilon(3e-3));
+          doctest::Approx(row.e).epsilon(3e-3).scale(0));
     law.damping.no_tension = true;
     CHECK(impact(c, law, fine, 100.0, 90, row.e, row.e).cor_normal ==
-          doctest::Approx(row.no_tension_expected).epsilon(5e-3));
+          doctest::Approx(row.no_tension_expected).epsilon(5e-3).scale(0));
     // At the paper's 20% Rayleigh step (~13 steps) the fixed-step error is of order 1-5%.
     const auto coarse = FixedStep{0.2 * rayleigh_time_step(0.29e-3, steel), 0.5};
     const double coarse_cor = impact(c, law, coarse, 100.0, 90, row.e, row.e).cor_normal;
@@ -158,12 +158,12 @@ TEST_CASE("oblique impact with friction: gross sliding obeys the rigid-body impu
       const auto r = impact(c, law, ResolvedContact{64}, v, 90 - theta_from_normal_deg, e, e, mu);
       const double vn = v * std::cos(theta_from_normal_deg * std::numbers::pi / 180);
       const double vt = v * std::sin(theta_from_normal_deg * std::numbers::pi / 180);
-      CHECK(r.cor_normal == doctest::Approx(e).epsilon(2e-3));
+      CHECK(r.cor_normal == doctest::Approx(e).epsilon(2e-3).scale(0));
       const double tangential_impulse = c.shot.mass * (vt - r.rebound_velocity.x());
       const double normal_impulse = c.shot.mass * (1 + r.cor_normal) * vn;
       const bool sliding = std::tan(theta_from_normal_deg * std::numbers::pi / 180) >= 3.5 * mu * (1 + e);
       if (sliding) {
-        CHECK(tangential_impulse == doctest::Approx(mu * normal_impulse).epsilon(1e-4));
+        CHECK(tangential_impulse == doctest::Approx(mu * normal_impulse).epsilon(1e-4).scale(0));
         const double spin_expected = 2.5 * mu * (1 + r.cor_normal) * vn / c.shot.radius;
         const double arm_shortfall = hertz_impact(c.pair, vn).max_overlap / (2 * c.shot.radius);
         CHECK(std::abs(r.rebound_angular_velocity.y()) <= spin_expected * (1 + 1e-6));
@@ -199,7 +199,7 @@ TEST_CASE("Chung & Ooi test 5: sliding spin R w' / (mu v_n) = -5, independent of
                                      ResolvedContact{200});
       // spin about -y drives the contact point backwards: sign of the friction-driven spin
       const double spin = -r.rebound_angular_velocity.y() * radius / (mu * vn);
-      CHECK(std::abs(spin) == doctest::Approx(5.0).epsilon(5e-3));
+      CHECK(std::abs(spin) == doctest::Approx(5.0).epsilon(5e-3).scale(0));
       CHECK((r.rebound_velocity.x() - r.rebound_angular_velocity.y() * radius) / (mu * vn) ==
             doctest::Approx(psi - 7).epsilon(1e-2).scale(1.0));
     }
@@ -225,7 +225,7 @@ TEST_CASE("Chung & Ooi test 7: counter-spinning spheres keep zero tangential vel
   s.other = b;
   const auto r = simulate_impact(HertzMindlinTsuji{}, s, ResolvedContact{100});
   CHECK(std::abs(r.rebound_velocity.x()) < 1e-12);
-  CHECK(r.rebound_angular_velocity.y() == doctest::Approx(1.0).epsilon(1e-12));
+  CHECK(r.rebound_angular_velocity.y() == doctest::Approx(1.0).epsilon(1e-12).scale(0));
 }
 
 TEST_CASE("stiff and extreme cases: finite, bounded, or a clear exception") {
@@ -256,7 +256,9 @@ TEST_CASE("stiff and extreme cases: finite, bounded, or a clear exception") {
         exact.damping.no_tension = no_tension;
         const auto r = impact(row.c, exact, ResolvedContact::for_step(dt, t_el), row.speed, 90, row.e, row.e);
         CHECK(std::isfinite(r.cor_normal));
-        CHECK(r.cor_normal == doctest::Approx(row.e).epsilon(2e-3));
+        // 0.2 % of the CoR asked for; 0.25 % at e = 0.01 and 2 % of Rayleigh (the discrete
+        // map's kinks, restitution_map.hpp).
+        CHECK(r.cor_normal == doctest::Approx(row.e).epsilon(row.e < 0.05 ? 3e-3 : 2e-3).scale(0));
         CHECK(r.max_overlap < 1.01 * hertz_impact(row.c.pair, row.speed).max_overlap);
         HertzTsuji tsuji;
         tsuji.damping.no_tension = no_tension;

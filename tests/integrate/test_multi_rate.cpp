@@ -25,7 +25,7 @@ TEST_CASE("ballistic_advance is exact free flight and returns the work of gravit
   const double work = ballistic_advance(x, v, g, h);
   CHECK((x - (x0 + h * v0 + 0.5 * h * h * g)).norm() <= 1e-18);
   CHECK((v - (v0 + h * g)).norm() <= 1e-15);
-  CHECK(work == doctest::Approx(0.5 * (v.squaredNorm() - v0.squaredNorm())).epsilon(1e-9));
+  CHECK(work == doctest::Approx(0.5 * (v.squaredNorm() - v0.squaredNorm())).epsilon(1e-9).scale(0));
   CHECK(reach_bound(100.0, 9.81, h, 1e-6) == doctest::Approx(100 * h + 0.5 * 9.81 * h * h + 1e-6));
 }
 
@@ -68,7 +68,7 @@ TEST_CASE("touch_time is the first time the linear path comes within reach + mar
   const double reach = 0.58e-3, margin = 1e-5;
   // Head-on at 200 m/s from 3 mm: (3 mm - reach - margin) / 200.
   CHECK(touch_time(V3(3e-3, 0, 0), V3(-200, 0, 0), reach, margin) ==
-        doctest::Approx((3e-3 - reach - margin) / 200).epsilon(1e-12));
+        doctest::Approx((3e-3 - reach - margin) / 200).epsilon(1e-12).scale(0));
   // Drawing apart, even within the margin, or moving together: never.
   CHECK(touch_time(V3(reach + 1e-6, 0, 0), V3(5, 0, 0), reach, margin) == inf);
   CHECK(touch_time(V3(3e-3, 0, 0), V3(0, 0, 0), reach, margin) == inf);
@@ -96,7 +96,7 @@ TEST_CASE("touch_time is the first time the linear path comes within reach + mar
       CHECK((dx + (last * s / 200.0) * dv).norm() > reach + margin);
     if (t != inf) {
       ++met;
-      CHECK((dx + t * dv).norm() == doctest::Approx(reach + margin).epsilon(1e-9));
+      CHECK((dx + t * dv).norm() == doctest::Approx(reach + margin).epsilon(1e-9).scale(0));
     } else {
       ++missed;
     }

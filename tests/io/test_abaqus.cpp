@@ -71,7 +71,7 @@ TEST_CASE_TEMPLATE("hertz_contact_radius is sqrt(R* delta) at F = 4/3 E* sqrt(R*
   for (const T delta : {T(1e-7), T(5e-6), T(3e-5)}) {
     const T force = T(4) / T(3) * e_star * std::sqrt(r_star) * std::pow(delta, T(1.5));
     CHECK(hertz_contact_radius(force, r_star, e_star) ==
-          doctest::Approx(std::sqrt(r_star * delta)).epsilon(1e-5));
+          doctest::Approx(std::sqrt(r_star * delta)).epsilon(1e-5).scale(0));
   }
   CHECK(hertz_contact_radius(T(0), r_star, e_star) == T(0));
   CHECK(message_of([&] { (void)hertz_contact_radius(T(-1), r_star, e_star); })
@@ -185,7 +185,7 @@ TEST_CASE("block mesh: counts, grading, orientation, node sets") {
   block.center_x = 1e-3;
   const auto t = block.layer_thicknesses();
   REQUIRE(t.size() == 5);
-  CHECK(std::accumulate(t.begin(), t.end(), 0.0) == doctest::Approx(1.5e-3).epsilon(1e-12));
+  CHECK(std::accumulate(t.begin(), t.end(), 0.0) == doctest::Approx(1.5e-3).epsilon(1e-12).scale(0));
   for (std::size_t k = 1; k < t.size(); ++k) CHECK(t[k] / t[k - 1] == doctest::Approx(1.5));
   // Closed form of the first layer: depth (r - 1) / (r^n - 1).
   CHECK(t[0] == doctest::Approx(1.5e-3 * 0.5 / (std::pow(1.5, 5) - 1)));
@@ -331,13 +331,13 @@ TEST_CASE("deck round trip: node sets, one load step per group, totals preserved
         CHECK(group_nodes.insert(id).second);  // disjoint within the step
         total += load[id];
       }
-      CHECK(total == doctest::Approx(impacts[i].force.z()).epsilon(1e-11));
+      CHECK(total == doctest::Approx(impacts[i].force.z()).epsilon(1e-11).scale(0));
       step_total += impacts[i].force.z();
     }
     CHECK(group_nodes.size() == load.size());  // nothing loaded outside the group's sets
     double written = 0;
     for (const auto& [id, f] : load) written += f;
-    CHECK(written == doctest::Approx(step_total).epsilon(1e-11));
+    CHECK(written == doctest::Approx(step_total).epsilon(1e-11).scale(0));
   }
 
   // Hertz weights: the nearest node carries the most.
@@ -375,9 +375,9 @@ TEST_CASE("deck round trip: full force vector, equal shares, no pressure cap") {
         for (long id : set) {
           total += load[{id, dof}];
           CHECK(load[{id, dof}] ==
-                doctest::Approx(r.impacts[i].force[dof - 1] / double(set.size())).epsilon(1e-11));
+                doctest::Approx(r.impacts[i].force[dof - 1] / double(set.size())).epsilon(1e-11).scale(0));
         }
-        CHECK(total == doctest::Approx(r.impacts[i].force[dof - 1]).epsilon(1e-11));
+        CHECK(total == doctest::Approx(r.impacts[i].force[dof - 1]).epsilon(1e-11).scale(0));
       }
     }
   }

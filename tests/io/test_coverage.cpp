@@ -37,7 +37,7 @@ TEST_CASE("a dent covers exactly the cells whose centres it holds (brute force)"
   CoverageMap<double> one(-1e-3, 1e-3, 0.0, 1.5e-3, 1e-5);
   one.add_dent(0.1e-3, 0.7e-3, 0.2e-3);
   CHECK(one.covered_fraction() ==
-        doctest::Approx(std::numbers::pi * 0.04e-6 / 3e-6).epsilon(0.01));
+        doctest::Approx(std::numbers::pi * 0.04e-6 / 3e-6).epsilon(0.01).scale(0));
 
   std::ostringstream csv;
   one.write_map_csv(csv);

@@ -284,7 +284,7 @@ TEST_CASE("a run killed with SIGKILL leaves complete rows, equal to an uninterru
   for (const auto& r : rows) {
     CHECK(std::isfinite(r.time));
     CHECK(std::isfinite(r.impact_speed));
-    CHECK(r.impact_speed == doctest::Approx(r.velocity.norm()).epsilon(1e-12));
+    CHECK(r.impact_speed == doctest::Approx(r.velocity.norm()).epsilon(1e-12).scale(0));
     CHECK(r.normal_speed > 0);
   }
   // The same scene uninterrupted, up to as many impacts: the same rows, exactly.

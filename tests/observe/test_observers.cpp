@@ -89,11 +89,11 @@ TEST_CASE("counters and statistics equal brute-force sums over the events") {
   }
   CHECK(counts.shot_target == n);
   CHECK(counts.shot_shot == (n + 2) / 3);
-  CHECK(energy.shot_target == doctest::Approx(loss).epsilon(1e-12));
-  CHECK(energy.shot_shot == doctest::Approx(shot_loss).epsilon(1e-12));
+  CHECK(energy.shot_target == doctest::Approx(loss).epsilon(1e-12).scale(0));
+  CHECK(energy.shot_shot == doctest::Approx(shot_loss).epsilon(1e-12).scale(0));
   CHECK(stats.impacts() == n);
-  CHECK(stats.mean_impact_speed() == doctest::Approx(sum / n).epsilon(1e-12));
-  CHECK(stats.mean_normal_impact_speed() == doctest::Approx(sum_n / n).epsilon(1e-12));
+  CHECK(stats.mean_impact_speed() == doctest::Approx(sum / n).epsilon(1e-12).scale(0));
+  CHECK(stats.mean_normal_impact_speed() == doctest::Approx(sum_n / n).epsilon(1e-12).scale(0));
   CHECK(stats.retained_speed_fraction() == double(retained) / n);
   CHECK_THROWS_AS(ImpactSpeedStatistics<double>(0.0), peendem::invalid_argument);
 }
@@ -111,7 +111,7 @@ TEST_CASE("speed windows: histograms, and the steady state where the window mean
     if (window < 6) CHECK(!w.steady_state_impact_number());
   }
   REQUIRE(w.windows().size() == 7);
-  CHECK(w.windows()[1].mean_ratio == doctest::Approx(0.6).epsilon(1e-12));
+  CHECK(w.windows()[1].mean_ratio == doctest::Approx(0.6).epsilon(1e-12).scale(0));
   // 0.59 and 0.61 fall in bin floor(r / 0.1).
   CHECK(w.windows()[1].histogram[5] == 5);
   CHECK(w.windows()[1].histogram[6] == 5);

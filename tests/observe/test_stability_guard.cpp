@@ -146,7 +146,7 @@ TEST_CASE("finite_state: a NaN velocity within a step stops the run, naming shot
       const std::string m = guard_message([&] { sim.run(steps(10)); });
       CAPTURE(m);
       CHECK(contains(m, "stability guard 'finite_state': shot 1, step 4, t = "));
-      CHECK(number_after(m, "t = ") == doctest::Approx(4 * 0.2 * rayleigh).epsilon(1e-8));
+      CHECK(number_after(m, "t = ") == doctest::Approx(4 * 0.2 * rayleigh).epsilon(1e-8).scale(0));
       CHECK(contains(m, "velocity = (nan, 0, -10) is not finite"));
       CHECK(sim.steps() == 4);  // stopped at the step that made it
     };
@@ -258,7 +258,7 @@ TEST_CASE("tunnelling: a step far too long for the speed; overlap: the contact i
     const std::string m = guard_message([&] { sim.run({}); });
     CAPTURE(m);
     CHECK(contains(m, "'tunnelling': shot 0, step 1,"));
-    CHECK(number_after(m, "|v| dt / radius = ") == doctest::Approx(v * dt / radius).epsilon(1e-8));
+    CHECK(number_after(m, "|v| dt / radius = ") == doctest::Approx(v * dt / radius).epsilon(1e-8).scale(0));
     CHECK(number_after(m, "exceeds the limit ") == 0.5);
     auto loose = make(V3(0, 0, 0.02), TunnellingGuard<double>(0.7));
     CHECK(guard_message([&] { loose.run(steps(20)); }).empty());
@@ -281,7 +281,7 @@ TEST_CASE("tunnelling: a step far too long for the speed; overlap: the contact i
     CAPTURE(m);
     CHECK(contains(m, "'overlap': shot 0, step 1,"));
     CHECK(number_after(m, "overlap / radius = ") ==
-          doctest::Approx((v * dt - gap) / radius).epsilon(1e-8));
+          doctest::Approx((v * dt - gap) / radius).epsilon(1e-8).scale(0));
   }
   auto behind_overlap = make(V3(0, 0, radius + gap), TunnellingGuard<double>{});
   CHECK(contains(guard_message([&] { behind_overlap.run({}); }), "'tunnelling': shot 0, step 1,"));
@@ -293,7 +293,7 @@ TEST_CASE("overlap limit against Hertz: an elastic impact passes 1 % above d_max
   // Elastic Hertz sphere on flat: d_max = (15 m* v^2 / (16 E* sqrt(R*)))^(2/5) (scene.md).
   const double d_max = std::pow(15 * mass * v * v / (16 * pair.effective_youngs_modulus * std::sqrt(radius)),
                                 0.4);
-  CHECK(d_max == doctest::Approx(2.7573e-5).epsilon(1e-4));
+  CHECK(d_max == doctest::Approx(2.7573e-5).epsilon(1e-4).scale(0));
   const double dt = hertz_contact_duration(pair, v) / 400;
   const auto run = [&](double limit) {
     ShotList<double> list({shot_at(V3(0, 0, radius + 1e-6), V3(0, 0, -v))});
@@ -339,14 +339,14 @@ TEST_CASE("a shot behind the target face is reported: plane, rectangle within it
     CAPTURE(m);
     CHECK(contains(m, "'tunnelling': shot 1, step 1,"));
     CHECK(contains(m, std::string("behind the target face (") + c.wall + ")"));
-    CHECK(number_after(m, ") by ") == doctest::Approx(c.depth).epsilon(1e-9));
+    CHECK(number_after(m, ") by ") == doctest::Approx(c.depth).epsilon(1e-9).scale(0));
     // In the default order the overlap guard comes first: a centre behind the face is an
     // overlap of radius + depth.
     auto all = make(c.target, c.at, DefaultStabilityGuard<double>{});
     m = guard_message([&] { all.run(steps(5)); });
     CHECK(contains(m, "'overlap': shot 1, step 1,"));
     CHECK(number_after(m, "overlap / radius = ") ==
-          doctest::Approx((radius + c.depth) / radius).epsilon(1e-7));
+          doctest::Approx((radius + c.depth) / radius).epsilon(1e-7).scale(0));
     // Off: one step (the next would fly off at the speed the huge overlap gives it).
     auto off = make(c.target, c.at, TunnellingGuard<double>(0.5, /*check_behind_target*/ false));
     CHECK(guard_message([&] { off.run(steps(1)); }).empty());
@@ -371,10 +371,10 @@ TEST_CASE("energy_growth: kinetic energy injected from outside is caught at the 
   CHECK(contains(m, "'energy_growth': shot 1, step 64,"));  // default: every 64 steps
   CHECK(contains(m, "energy entered unbooked"));
   const double ke = 0.5 * mass * (v * v + 4 * v * v), emitted = 0.5 * mass * 2 * v * v;
-  CHECK(number_after(m, "kinetic energy = ") == doctest::Approx(ke).epsilon(1e-8));
-  CHECK(number_after(m, "the ledger's balance (") == doctest::Approx(emitted).epsilon(1e-8));
-  CHECK(number_after(m, "exceeds the limit ") == doctest::Approx(emitted * (1 + 1e-9)).epsilon(1e-8));
-  CHECK(number_after(m, "this shot has ") == doctest::Approx(0.5 * mass * 4 * v * v).epsilon(1e-8));
+  CHECK(number_after(m, "kinetic energy = ") == doctest::Approx(ke).epsilon(1e-8).scale(0));
+  CHECK(number_after(m, "the ledger's balance (") == doctest::Approx(emitted).epsilon(1e-8).scale(0));
+  CHECK(number_after(m, "exceeds the limit ") == doctest::Approx(emitted * (1 + 1e-9)).epsilon(1e-8).scale(0));
+  CHECK(number_after(m, "this shot has ") == doctest::Approx(0.5 * mass * 4 * v * v).epsilon(1e-8).scale(0));
 }
 
 /// Sets a ballistically flying shot's velocity at the end of one step, unbooked (a test-only
@@ -408,7 +408,7 @@ TEST_CASE("energy_growth: the culprit named may be a shot flying ballistically (
   REQUIRE(sim.particles().empty());  // both shots fly ballistically: none is fine-stepped
   CHECK(contains(m, "'energy_growth': shot 1,"));
   CHECK(contains(m, "energy entered unbooked"));
-  CHECK(number_after(m, "this shot has ") == doctest::Approx(0.5 * mass * 4 * v * v).epsilon(1e-8));
+  CHECK(number_after(m, "this shot has ") == doctest::Approx(0.5 * mass * 4 * v * v).epsilon(1e-8).scale(0));
 }
 
 /// A contact law with its damping sign flipped: each contact gives energy back (CoR ~ 1/e).

@@ -138,8 +138,8 @@ TEST_CASE("hardening curve default: the bounded least-squares fit of the paper's
   const auto shipped = peendem::SaturatingHardening<double>::paper_fit();
   CHECK(f.a == 1.0);  // the bound e_inf <= 1 is active, as the header says
   CHECK(shipped.saturated_restitution() == f.a);
-  CHECK(shipped.first_impact_restitution() == doctest::Approx(f.b).epsilon(1e-6));
-  CHECK(shipped.decay_impacts() == doctest::Approx(c).epsilon(1e-5));
+  CHECK(shipped.first_impact_restitution() == doctest::Approx(f.b).epsilon(1e-6).scale(0));
+  CHECK(shipped.decay_impacts() == doctest::Approx(c).epsilon(1e-5).scale(0));
   // Residual stated in the header: 4.912e-3.
   double rss = 0;
   const peendem::HardeningCurve<double> curve;
@@ -149,7 +149,7 @@ TEST_CASE("hardening curve default: the bounded least-squares fit of the paper's
     CHECK(curve.tangential(hit<double>(k)) == e);
     rss += std::pow(e - paper_table[k], 2);
   }
-  CHECK(rss == doctest::Approx(4.912e-3).epsilon(1e-3));
+  CHECK(rss == doctest::Approx(4.912e-3).epsilon(1e-3).scale(0));
   CHECK(rss <= f.rss * (1 + 1e-9));
   // Unbounded, a larger decay always fits better and e_inf leaves (0, 1]: why the bound.
   CHECK(fit_for_decay(1000.0, false).rss < fit_for_decay(c, false).rss);
@@ -206,14 +206,14 @@ TEST_CASE_TEMPLATE("impact condition table reproduces a bilinear function exactl
     for (double th = 0; th <= 90; th += 2.3) {
       const double vc = std::clamp(v, 20.0, 140.0), tc = std::clamp(th, 15.0, 90.0);
       const ImpactInfo<T> impact{T(v), T(th), 0};
-      REQUIRE(double(table.normal(impact)) == doctest::Approx(0.5 * f(vc, tc)).epsilon(tol));
-      REQUIRE(double(table.tangential(impact)) == doctest::Approx(0.4 * f(vc, tc)).epsilon(tol));
+      REQUIRE(double(table.normal(impact)) == doctest::Approx(0.5 * f(vc, tc)).epsilon(tol).scale(0));
+      REQUIRE(double(table.tangential(impact)) == doctest::Approx(0.4 * f(vc, tc)).epsilon(tol).scale(0));
     }
   // Nodes are reproduced, and one-node axes are constant along themselves.
   CHECK(table.normal({T(60), T(45), 0}) == values[2 * 5 + 2]);
   const peendem::ImpactConditionTable<T> by_angle({T(100)}, {T(0), T(90)}, {T(0.3), T(0.6)});
-  CHECK(double(by_angle.normal({T(5), T(30), 0})) == doctest::Approx(0.4).epsilon(tol));
-  CHECK(double(by_angle.tangential({T(500), T(60), 0})) == doctest::Approx(0.5).epsilon(tol));
+  CHECK(double(by_angle.normal({T(5), T(30), 0})) == doctest::Approx(0.4).epsilon(tol).scale(0));
+  CHECK(double(by_angle.tangential({T(500), T(60), 0})) == doctest::Approx(0.5).epsilon(tol).scale(0));
   CHECK_THROWS_AS((void)table.normal({std::numeric_limits<T>::quiet_NaN(), T(45), 0}),
                   peendem::simulation_error);
 }

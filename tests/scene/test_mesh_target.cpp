@@ -87,7 +87,7 @@ TEST_CASE("a cube as 12 triangles takes the same impacts as the analytic Box") {
       CHECK(m.time == b.time);
       CHECK((m.point - b.point).norm() <= 1e-12);
       CHECK((m.rebound_velocity - b.rebound_velocity).norm() <= 1e-9 * b.impact_speed);
-      CHECK(m.peak_normal_force == doctest::Approx(b.peak_normal_force).epsilon(1e-9));
+      CHECK(m.peak_normal_force == doctest::Approx(b.peak_normal_force).epsilon(1e-9).scale(0));
     }
   }
 }
@@ -116,6 +116,6 @@ TEST_CASE("a shot into a concave corner of a mesh touches both faces") {
   const auto& log = sim.observer<ImpactLog<double>>().records();
   REQUIRE(log.size() == 2);  // one episode per face
   CHECK(std::abs(log[0].time - log[1].time) <= s.time_step);
-  CHECK(last_velocity.x() == doctest::Approx(5).epsilon(0.02));  // e = 0.5 on each face
-  CHECK(last_velocity.z() == doctest::Approx(5).epsilon(0.02));
+  CHECK(last_velocity.x() == doctest::Approx(5).epsilon(0.02).scale(0));  // e = 0.5 on each face
+  CHECK(last_velocity.z() == doctest::Approx(5).epsilon(0.02).scale(0));
 }

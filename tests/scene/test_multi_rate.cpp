@@ -111,7 +111,7 @@ TEST_CASE("a free stream: the same impacts as fixed stepping, at the emitted vel
       CHECK(std::abs(m.time - f.time) <= 1e-12 * f.time);
       CHECK((m.point - f.point).norm() <= 1e-12);
       CHECK((m.rebound_velocity - f.rebound_velocity).norm() <= 1e-9 * f.impact_speed);
-      CHECK(m.peak_normal_force == doctest::Approx(f.peak_normal_force).epsilon(1e-9));
+      CHECK(m.peak_normal_force == doctest::Approx(f.peak_normal_force).epsilon(1e-9).scale(0));
     }
   }
 }
@@ -125,7 +125,7 @@ TEST_CASE("ballistic jumps: fewer fine steps, the impacts of the steps they skip
   REQUIRE(jumped.size() == stepped.size());
   for (const auto& [id, f] : stepped) {
     const auto& m = jumped.at(id);
-    CHECK(m.time == doctest::Approx(f.time).epsilon(1e-12));
+    CHECK(m.time == doctest::Approx(f.time).epsilon(1e-12).scale(0));
     CHECK((m.point - f.point).norm() <= 1e-12);
     CHECK((m.rebound_velocity - f.rebound_velocity).norm() <= 1e-9 * f.impact_speed);
   }
@@ -333,7 +333,7 @@ TEST_CASE("a shot emitted into the place of another waits there until it is clea
     CHECK(log[0].velocity == V3(0, 0, -100));
     // It entered once the first had moved a diameter away: 2 r / (1 m/s) after t = 0.
     const double entered = log[0].time - (5e-3 - shot_radius) / 100;
-    CHECK(entered == doctest::Approx(2 * shot_radius / 1.0).epsilon(2e-3));
+    CHECK(entered == doctest::Approx(2 * shot_radius / 1.0).epsilon(2e-3).scale(0));
   }
 }
 

@@ -65,10 +65,10 @@ TEST_CASE("resolved contacts deliver the prescribed CoR at the paper's 20% Rayle
     const auto& log = resolved.observer<ImpactLog<double>>().records();
     REQUIRE(log.size() == 1);
     CHECK(resolved.resolved_target_impacts() == 1);
-    CHECK(log[0].rebound_velocity.z() / 100.0 == doctest::Approx(e).epsilon(2e-4));
+    CHECK(log[0].rebound_velocity.z() / 100.0 == doctest::Approx(e).epsilon(2e-4).scale(0));
     CHECK(log[0].normal_restitution == doctest::Approx(e));
     // The record holds the exact touch: 3.37 steps after the start.
-    CHECK(log[0].time == doctest::Approx(3.37 * 0.2 * rayleigh).epsilon(1e-9));
+    CHECK(log[0].time == doctest::Approx(3.37 * 0.2 * rayleigh).epsilon(1e-9).scale(0));
     CHECK(log[0].velocity.z() == doctest::Approx(-100.0));
     // Sampled by dt instead, the same scene misses a low CoR by more than 0.5 %.
     auto sampled = one_shot_scene(0, v, 0, e);
@@ -79,7 +79,7 @@ TEST_CASE("resolved contacts deliver the prescribed CoR at the paper's 20% Rayle
     // Energy ledger: kinetic energy now = emitted + booked work, both ways.
     for (const auto* sim : {&resolved, &sampled}) {
       CHECK(sim->kinetic_energy() ==
-            doctest::Approx(sim->energy().expected_kinetic_energy()).epsilon(1e-12));
+            doctest::Approx(sim->energy().expected_kinetic_energy()).epsilon(1e-12));  // J, absolute: both ~0 at rest
     }
   }
 }
@@ -95,21 +95,21 @@ TEST_CASE("a resolved contact in the scene equals the resolved single impact") {
   const auto setup = impact_at_touch(b, std::optional<Body<double>>{}, pair, 100.0, 45.0, 0.4, 0.4, 0.3);
   const double t_el = hertz_contact_duration(pair, 100 * std::sin(std::numbers::pi / 4));
   const auto r = simulate_impact(HertzMindlinExact{}, setup, ResolvedContact::for_step(0.2 * rayleigh, t_el));
-  CHECK(log[0].rebound_velocity.x() == doctest::Approx(r.rebound_velocity.x()).epsilon(1e-9));
-  CHECK(log[0].rebound_velocity.z() == doctest::Approx(r.rebound_velocity.z()).epsilon(1e-9));
-  CHECK(log[0].energy_loss == doctest::Approx(r.kinetic_energy_in - r.kinetic_energy_out).epsilon(1e-9));
+  CHECK(log[0].rebound_velocity.x() == doctest::Approx(r.rebound_velocity.x()).epsilon(1e-9).scale(0));
+  CHECK(log[0].rebound_velocity.z() == doctest::Approx(r.rebound_velocity.z()).epsilon(1e-9).scale(0));
+  CHECK(log[0].energy_loss == doctest::Approx(r.kinetic_energy_in - r.kinetic_energy_out).epsilon(1e-9).scale(0));
   // The record's peak force and duration are the continuous-time contact's: a resolved impact
   // of 4096 steps meets them (1.4e-4, 9e-5 measured), while the 64 steps' own peak is 1.3 %
   // high.
   const double normal_speed = 100 * std::sin(std::numbers::pi / 4);
   const auto exact = continuous_wall_impact(HertzMindlinExact{}, pair, 0.4, normal_speed);
   REQUIRE(exact);
-  CHECK(log[0].peak_normal_force == doctest::Approx(exact->peak_normal_force).epsilon(1e-12));
-  CHECK(log[0].duration / exact->contact_duration == doctest::Approx(1.0).epsilon(1e-12));
+  CHECK(log[0].peak_normal_force == doctest::Approx(exact->peak_normal_force).epsilon(1e-12).scale(0));
+  CHECK(log[0].duration / exact->contact_duration == doctest::Approx(1.0).epsilon(1e-12).scale(0));
   const auto fine = simulate_impact(HertzMindlinExact{}, setup,
                                     ResolvedContact::for_step(0.2 * rayleigh, t_el, 4096));
-  CHECK(exact->peak_normal_force == doctest::Approx(fine.peak_normal_force).epsilon(3e-4));
-  CHECK(exact->contact_duration / fine.contact_duration == doctest::Approx(1.0).epsilon(3e-4));
+  CHECK(exact->peak_normal_force == doctest::Approx(fine.peak_normal_force).epsilon(3e-4).scale(0));
+  CHECK(exact->contact_duration / fine.contact_duration == doctest::Approx(1.0).epsilon(3e-4).scale(0));
   CHECK(r.peak_normal_force / exact->peak_normal_force - 1 > 5e-3);
 }
 
@@ -127,10 +127,10 @@ TEST_CASE("a shot that arrives during a resolved contact hands it back to dt-sam
   sim.run({});
   CHECK(sim.aborted_resolved_contacts() >= 1);
   CHECK(sim.observer<CollisionCounter>().shot_shot >= 1);
-  CHECK(sim.kinetic_energy() == doctest::Approx(sim.energy().expected_kinetic_energy()).epsilon(1e-12));
+  CHECK(sim.kinetic_energy() == doctest::Approx(sim.energy().expected_kinetic_energy()).epsilon(1e-12));  // J, absolute: ~0 at the end
   const auto& log = sim.observer<ImpactLog<double>>().records();
   REQUIRE(!log.empty());
-  CHECK(log[0].time == doctest::Approx(lead).epsilon(1e-9));  // A's record keeps its touch
+  CHECK(log[0].time == doctest::Approx(lead).epsilon(1e-9).scale(0));  // A's record keeps its touch
   for (const auto& r : log) CHECK(std::isfinite(r.rebound_velocity.norm()));
 }
 

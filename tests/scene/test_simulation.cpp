@@ -117,11 +117,11 @@ TEST_CASE("one normal impact on the face: the prescribed CoR and the emitted spe
   CHECK(r.spot_count == 0);
   CHECK(r.point == V3(0, 0, 0));
   // Delivered CoR: rebound over incoming normal speed (the map is exact as dt -> 0).
-  CHECK(r.rebound_velocity.z() / v == doctest::Approx(e).epsilon(3e-3));
+  CHECK(r.rebound_velocity.z() / v == doctest::Approx(e).epsilon(3e-3).scale(0));
   // Booked loss = kinetic energy in minus out, computed from the velocities.
   const double loss = 0.5 * shot_mass * (v * v - r.rebound_velocity.squaredNorm());
-  CHECK(r.energy_loss == doctest::Approx(loss).epsilon(1e-9));
-  CHECK(r.energy_loss == doctest::Approx(0.5 * shot_mass * v * v * (1 - e * e)).epsilon(6e-3));
+  CHECK(r.energy_loss == doctest::Approx(loss).epsilon(1e-9).scale(0));
+  CHECK(r.energy_loss == doctest::Approx(0.5 * shot_mass * v * v * (1 - e * e)).epsilon(6e-3).scale(0));
   // Damping lengthens the contact beyond the elastic t_c (with tension allowed, by ~13 % at 0.4).
   CHECK(r.duration > t_c);
   CHECK(r.duration < 1.25 * t_c);
@@ -140,9 +140,9 @@ TEST_CASE("an elastic impact on the face matches Hertz: peak force and duration"
   REQUIRE(log.size() == 1);
   const auto& r = log.records()[0];
   CHECK(r.point == V3(1e-3, -2e-3, 0));
-  CHECK(r.peak_normal_force == doctest::Approx(hertz.peak_force).epsilon(1e-4));
+  CHECK(r.peak_normal_force == doctest::Approx(hertz.peak_force).epsilon(1e-4).scale(0));
   CHECK(std::abs(r.duration - hertz.contact_duration) <= 2 * dt);
-  CHECK(r.rebound_velocity.z() == doctest::Approx(v).epsilon(1e-6));
+  CHECK(r.rebound_velocity.z() == doctest::Approx(v).epsilon(1e-6).scale(0));
 }
 
 TEST_CASE("a Box target: a shot on a side face rebounds along that face's normal") {
@@ -160,7 +160,7 @@ TEST_CASE("a Box target: a shot on a side face rebounds along that face's normal
   CHECK(log[0].point == V3(15e-3, 2e-3, -10e-3));
   CHECK(log[0].normal_speed == v);
   CHECK(log[0].tangential_speed == 0);
-  CHECK(log[0].rebound_velocity.x() / v == doctest::Approx(e).epsilon(3e-3));
+  CHECK(log[0].rebound_velocity.x() / v == doctest::Approx(e).epsilon(3e-3).scale(0));
   CHECK(std::abs(log[0].rebound_velocity.z()) <= 1e-12 * v);
 }
 
@@ -193,8 +193,8 @@ TEST_CASE("a Box target: shots on all five open faces at once, far shots between
     const auto hit = std::find_if(log.begin(), log.end(),
                                   [&](const auto& r) { return (r.point - point).norm() < 1e-9; });
     REQUIRE(hit != log.end());
-    CHECK(hit->normal_speed == doctest::Approx(v).epsilon(1e-12));
-    CHECK(-hit->rebound_velocity.dot(dir) / v == doctest::Approx(e).epsilon(3e-3));
+    CHECK(hit->normal_speed == doctest::Approx(v).epsilon(1e-12).scale(0));
+    CHECK(-hit->rebound_velocity.dot(dir) / v == doctest::Approx(e).epsilon(3e-3).scale(0));
   }
 }
 
@@ -232,11 +232,11 @@ TEST_CASE("two shots head-on: one collision, the shot-shot CoR, momentum conserv
   REQUIRE(c.size() == 1);
   CHECK(sim.observer<CollisionCounter>().shot_target == 0);
   CHECK(c[0].normal_speed == 2 * v);
-  CHECK(speed_after / (2 * v) == doctest::Approx(e).epsilon(3e-3));
+  CHECK(speed_after / (2 * v) == doctest::Approx(e).epsilon(3e-3).scale(0));
   CHECK(momentum_after.norm() <= 1e-12 * shot_mass * v);
   const double m_star = shot_mass / 2;
   CHECK(c[0].energy_loss ==
-        doctest::Approx(0.5 * m_star * (4 * v * v - speed_after * speed_after)).epsilon(1e-9));
+        doctest::Approx(0.5 * m_star * (4 * v * v - speed_after * speed_after)).epsilon(1e-9).scale(0));
 }
 
 TEST_CASE("a stream without shot-shot contacts hits the face at exactly the emitted velocity") {
@@ -256,7 +256,7 @@ TEST_CASE("a stream without shot-shot contacts hits the face at exactly the emit
     CHECK(r.velocity == v0);
     CHECK(r.impact_speed == v0.norm());
     CHECK(r.normal_speed == -v0.z());
-    CHECK(r.impact_angle == doctest::Approx(60).epsilon(1e-9));
+    CHECK(r.impact_angle == doctest::Approx(60).epsilon(1e-9).scale(0));
   }
 }
 
@@ -301,12 +301,12 @@ TEST_CASE("kinetic energy in = out + dissipated, over a scene with all contact k
     CHECK(std::abs(ledger.emitted - ledger.removed + ledger.gravity_work +
                    ledger.shot_target_work + ledger.shot_shot_work) <= 1e-9 * ledger.emitted);
     // All episodes closed: what the observers summed is what the ledger booked.
-    CHECK(lost.shot_target == doctest::Approx(-ledger.shot_target_work).epsilon(1e-12));
-    CHECK(lost.shot_shot == doctest::Approx(-ledger.shot_shot_work).epsilon(1e-12));
+    CHECK(lost.shot_target == doctest::Approx(-ledger.shot_target_work).epsilon(1e-12).scale(0));
+    CHECK(lost.shot_shot == doctest::Approx(-ledger.shot_shot_work).epsilon(1e-12).scale(0));
     CHECK(counts.shot_target >= scale_shots);
     CHECK(lost.shot_target > 0);
     // Emitted energy is N 1/2 m v^2 (no speed spread; gravity adds < 1e-6 over the emission).
-    CHECK(ledger.emitted == doctest::Approx(scale_shots * 0.5 * shot_mass * 1e4).epsilon(1e-6));
+    CHECK(ledger.emitted == doctest::Approx(scale_shots * 0.5 * shot_mass * 1e4).epsilon(1e-6).scale(0));
     // Spot counts: later impacts near earlier ones raise the table's CoR.
     const auto& log = sim.observer<ImpactLog<double>>().records();
     std::size_t repeated = 0;
@@ -548,7 +548,7 @@ TEST_CASE("run stops on simulated time and on shots emitted; step() drives it by
   const auto steps = sim.steps();
   sim.step();
   CHECK(sim.steps() == steps + 1);
-  CHECK(sim.time() == doctest::Approx(double(steps + 1) * dt).epsilon(1e-15));
+  CHECK(sim.time() == doctest::Approx(double(steps + 1) * dt).epsilon(1e-15).scale(0));
   StopConditions<double> until;
   until.simulated_time = sim.time() + 10.5 * dt;
   CHECK(sim.run(until) == StopReason::simulated_time);
@@ -618,5 +618,5 @@ TEST_CASE("a float scene runs the same physics") {
   const auto& log = sim.observer<ImpactLog<float>>().records();
   REQUIRE(log.size() == 1);
   CHECK(log[0].impact_speed == v);
-  CHECK(log[0].rebound_velocity.z() / v == doctest::Approx(e).epsilon(1e-2));
+  CHECK(log[0].rebound_velocity.z() / v == doctest::Approx(e).epsilon(1e-2).scale(0));
 }

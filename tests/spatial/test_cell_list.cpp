@@ -273,7 +273,7 @@ TEST_CASE("a requested cell size is a lower bound: small is raised, large is kep
   large.update(store);
   const double r_max = *std::max_element(store.radius(), store.radius() + store.size());
   CHECK(small.last_build().cell_size >= 2 * r_max + 1e-4);
-  CHECK(large.last_build().cell_size == doctest::Approx(1e-2).epsilon(1e-9));
+  CHECK(large.last_build().cell_size == doctest::Approx(1e-2).epsilon(1e-9).scale(0));
   check_against_brute_force(small, store);
   check_against_brute_force(large, store);
   CHECK(small.pairs().size() == large.pairs().size());
@@ -987,6 +987,6 @@ TEST_CASE("large build: 2e5 uniform random centres, ~6 candidates each, vs close
   add_cloud(store, rng, n, -0.5 * side, side, radius, radius);
   HashedCellList<double> list(skin);
   REQUIRE(list.update(store));
-  CHECK(double(list.pairs().size()) == doctest::Approx(expected).epsilon(0.01));
-  CHECK(double(list.pairs().size()) / double(n) == doctest::Approx(2.9).epsilon(0.05));
+  CHECK(double(list.pairs().size()) == doctest::Approx(expected).epsilon(0.01).scale(0));
+  CHECK(double(list.pairs().size()) / double(n) == doctest::Approx(2.9).epsilon(0.05).scale(0));
 }

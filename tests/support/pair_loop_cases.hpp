@@ -375,9 +375,9 @@ void edge_cases() {
                           : c.stiffness * delta * std::sqrt(delta);
     CHECK(out.force[0][3] == T(0));
     CHECK(out.force[1][3] == T(0));
-    CHECK(out.force[2][3] == doctest::Approx(-double(elastic)).epsilon(1e-4));  // i below j
+    CHECK(out.force[2][3] == doctest::Approx(-double(elastic)).epsilon(1e-4).scale(0));  // i below j
     // Coincident centres at rest: normal +z, delta = 1, F = k along +z on i.
-    CHECK(out.force[2][5] == doctest::Approx(double(c.stiffness)).epsilon(1e-5));
+    CHECK(out.force[2][5] == doctest::Approx(double(c.stiffness)).epsilon(1e-5).scale(0));
     CHECK(out.force[0][5] == T(0));
     // Huge overlap (delta = 0.999), i below j: finite and repulsive, along -z on i.
     CHECK(out.force[2][2] < T(0));
