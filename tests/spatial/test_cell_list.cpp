@@ -159,6 +159,39 @@ bool listed(const HashedCellList<T>& list, std::uint32_t i, std::uint32_t j) {
   return pair_index(list, i, j) < list.pairs().size();
 }
 
+/// Adds n particles of a jet to the store: a cloud flying at -100 m/s along z, each with its
+/// own +-8 m/s on every axis, or with `slow_most` nine in ten with +-1 m/s only.
+template <class T>
+void add_jet(ParticleStore<T>& store, std::mt19937_64& rng, std::size_t n, bool slow_most) {
+  add_cloud(store, rng, n, -0.004, 0.008, 0.2e-3, 0.4e-3);
+  std::uniform_real_distribution<double> jitter(-8, 8);
+  for (std::size_t i = store.size() - n; i < store.size(); ++i) {
+    V3<double> v;
+    for (int a = 0; a < 3; ++a) v[a] = jitter(rng);  // one draw per statement
+    if (slow_most && i % 10 != 0) v /= 8;
+    v.z() -= 100;
+    store.velocity.set(i, v.cast<T>());
+  }
+}
+/// The largest speed (m/s) of the store's particles relative to a frame moving at u.
+template <class T>
+double fastest_in_frame(const ParticleStore<T>& store, const std::array<T, 3>& u) {
+  double most = 0;
+  for (std::size_t i = 0; i < store.size(); ++i) {
+    const V3<T> v = store.velocity[i];
+    most = std::max(most, (v.template cast<double>() - V3<double>(u[0], u[1], u[2])).norm());
+  }
+  return most;
+}
+/// Every particle moves by dt times its velocity.
+template <class T>
+void drift_all(ParticleStore<T>& store, double dt) {
+  T* x[3] = {store.position.x(), store.position.y(), store.position.z()};
+  for (int a = 0; a < 3; ++a)
+    for (std::size_t i = 0; i < store.size(); ++i)
+      x[a][i] += T(dt) * store.velocity.component(a)[i];
+}
+
 struct CloudCase {
   const char* name;
   std::size_t n;
@@ -391,28 +424,12 @@ TEST_CASE_TEMPLATE("a moving frame: a jet flying together rebuilds rarely, every
   std::mt19937_64 rng(29);
   const double skin = 2e-4, dt = 2e-7;
   ParticleStore<T> store;
-  std::uniform_real_distribution<double> jitter(-8, 8);
-  const auto add = [&](std::size_t n) {
-    add_cloud(store, rng, n, -0.004, 0.008, 0.2e-3, 0.4e-3);
-    for (std::size_t i = store.size() - n; i < store.size(); ++i) {
-      V3<double> v;
-      for (int a = 0; a < 3; ++a) v[a] = jitter(rng);  // one draw per statement
-      v.z() -= 100;
-      store.velocity.set(i, v.cast<T>());
-    }
-  };
+  const auto add = [&](std::size_t n) { add_jet(store, rng, n, false); };
   add(200);
   HashedCellList<T> moving{T(skin)}, still{T(skin)}, measured{T(skin)};
   // The largest speed (m/s) relative to a frame, and the drift's rounding (16 eps of the
   // largest coordinate the run reaches, ~0.04 m).
-  const auto fastest = [&](const std::array<T, 3>& u) {
-    double most = 0;
-    for (std::size_t i = 0; i < store.size(); ++i) {
-      const V3<T> v = store.velocity[i];
-      most = std::max(most, (v.template cast<double>() - V3<double>(u[0], u[1], u[2])).norm());
-    }
-    return most;
-  };
+  const auto fastest = [&](const std::array<T, 3>& u) { return fastest_in_frame(store, u); };
   const double rounding = 16 * std::numeric_limits<T>::epsilon() * 0.05;
   std::size_t touching = 0, missing = 0, stale = 0, unnamed = 0, named = 0, candidates = 0;
   // Right after a build, with no move since, only the pairs touching then may touch.
@@ -422,10 +439,7 @@ TEST_CASE_TEMPLATE("a moving frame: a jet flying together rebuilds rarely, every
     CAPTURE(step);
     const T moving_bound = T(dt * fastest(moving.frame_velocity()) * (1 + 1e-6) + rounding);
     const T still_bound = T(dt * fastest({}) * (1 + 1e-6) + rounding);
-    T* x[3] = {store.position.x(), store.position.y(), store.position.z()};
-    for (int a = 0; a < 3; ++a)
-      for (std::size_t i = 0; i < store.size(); ++i)
-        x[a][i] += T(dt) * store.velocity.component(a)[i];
+    drift_all(store, dt);
     if (step % 97 == 50) add(1);
     if (step % 89 == 30) store.remove_at(std::size_t(step) % store.size());
     moving.update(store, moving_bound, T(dt));
@@ -484,6 +498,116 @@ TEST_CASE_TEMPLATE("a moving frame: a jet flying together rebuilds rarely, every
   CHECK(still.rebuild_count() == measured.rebuild_count());
   CHECK(moving.rebuild_count() * 4 < still.rebuild_count());
   CHECK(moving.repair_count() > 20);
+}
+
+TEST_CASE_TEMPLATE("revisits: a pair found apart is skipped until the moves could close it",
+                   T, double, float) {
+  // 200 particles fly at -100 m/s along z, most with +-1 m/s on every axis, one in ten with
+  // +-8 (which sets the bound, as the fastest shots of a jet do); now and then one is added or
+  // removed (repairs), and every 211th update gives no bound. Two lists in the moving frame:
+  // one visits its possible contacts as before, one is also told which of them touch. The
+  // second names every pair touching at every step, ascending, and visits the pairs apart
+  // several times less often.
+  std::mt19937_64 rng(31);
+  const double skin = 4e-4, dt = 2e-7;
+  ParticleStore<T> store;
+  const auto add = [&](std::size_t n) { add_jet(store, rng, n, true); };
+  add(200);
+  HashedCellList<T> plain{T(skin)}, told{T(skin)};
+  const double rounding = 16 * std::numeric_limits<T>::epsilon() * 0.05;
+  const auto bound = [&](const HashedCellList<T>& list) {
+    return T(dt * fastest_in_frame(store, list.frame_velocity()) * (1 + 1e-6) + rounding);
+  };
+  std::size_t touching = 0, unnamed = 0, plain_visits = 0, told_visits = 0;
+  bool ascending = true;
+  std::vector<std::uint8_t> named;
+  for (int step = 0; step < 1500; ++step) {
+    CAPTURE(step);
+    const T plain_bound = bound(plain), told_bound = bound(told);
+    drift_all(store, dt);
+    if (step % 97 == 50) add(1);
+    if (step % 89 == 30) store.remove_at(std::size_t(step) % store.size());
+    plain.update(store, plain_bound, T(dt));
+    if (step % 211 == 100)  // no bound: the revisits are forgotten
+      told.update(store, std::numeric_limits<T>::infinity(), T(dt));
+    else
+      told.update(store, told_bound, T(dt));
+    plain.for_each_possible_contact([&](std::size_t) { ++plain_visits; });
+    const auto view = told.pairs();
+    named.assign(view.size(), 0);
+    std::size_t next = 0;
+    told.for_each_possible_contact(store, [&](std::size_t k) {
+      ascending = ascending && k >= next;
+      next = k + 1;
+      ++told_visits;
+      named.at(k) = 1;
+      const std::uint32_t i = view.first(k), j = view.second(k);
+      return distance(store, i, j) < cutoff(store, i, j, 0.0);
+    });
+    for (std::uint32_t i = 0; i < store.size(); ++i)
+      for (std::uint32_t j = i + 1; j < store.size(); ++j) {
+        if (!(distance(store, i, j) < cutoff(store, i, j, 0.0))) continue;
+        ++touching;
+        const std::size_t k = pair_index(told, i, j);
+        unnamed += !(k < named.size() && named[k] != 0);
+      }
+  }
+  CHECK(touching > 100);
+  CHECK(unnamed == 0);
+  CHECK(ascending);
+  CAPTURE(plain_visits);
+  CAPTURE(told_visits);
+  CAPTURE(touching);
+  // Both visit every touching pair at every step; of the visits to pairs apart, the second
+  // list makes several times fewer (53,000 against 5,500 here).
+  REQUIRE(told_visits >= touching);
+  CHECK((told_visits - touching) * 5 < plain_visits - touching);
+  // Two spheres 1 mm apart (radius 0.1 mm, gap 0.8 mm) closing at 200 m/s, each move bounded
+  // by 300 m/s: 20 um of gap a step, 60 um of bound. The reference gap names the pair from
+  // step 14 on (60 x 14 > 800 um); found apart there with 520 um left, it is skipped until the
+  // bounds since add up to half of that (step 23), and so on, halving each time: 12 visits
+  // instead of 31, and every step from the touch (step 41) on.
+  ParticleStore<T> pair;
+  pair.add(sphere<T>(V3<T>(T(0), T(0), T(0)), T(1e-4)));
+  pair.add(sphere<T>(V3<T>(T(1e-3), T(0), T(0)), T(1e-4)));
+  HashedCellList<T> two{T(4e-3)};
+  two.update(pair);
+  std::vector<int> visited;
+  bool touch_missed = false;
+  for (int s = 1; s < 45; ++s) {
+    pair.position.set(0, V3<T>(T(s * 1e-5), T(0), T(0)));
+    pair.position.set(1, V3<T>(T(1e-3 - s * 1e-5), T(0), T(0)));
+    two.update(pair, T(3e-5 * (1 + 1e-6)));
+    const bool touch = distance(pair, 0, 1) < cutoff(pair, 0, 1, 0.0);
+    bool seen = false;
+    two.for_each_possible_contact(pair, [&](std::size_t) {
+      seen = true;
+      return touch;
+    });
+    if (seen) visited.push_back(s);
+    touch_missed = touch_missed || (touch && !seen);
+  }
+  CHECK(two.rebuild_count() == 1);
+  CHECK_FALSE(touch_missed);
+  REQUIRE(visited.size() >= 2);
+  CHECK(visited[0] == 14);
+  CHECK(visited[1] == 23);
+  CHECK(visited.size() <= 13);
+  CHECK(visited.back() == 44);
+
+  // An update without a bound forgets the revisits: found apart, then moved into contact in
+  // one jump, the pair is named at once.
+  pair.position.set(0, V3<T>(T(5e-4), T(0), T(0)));
+  pair.position.set(1, V3<T>(T(1e-3), T(0), T(0)));
+  two.update(pair);
+  int visits = 0;
+  two.for_each_possible_contact(pair, [&](std::size_t) { return ++visits, false; });
+  CHECK(visits == 1);  // (the measured move, 0.5 mm, names it by the reference gap)
+  pair.position.set(1, V3<T>(T(6.5e-4), T(0), T(0)));
+  two.update(pair);
+  two.for_each_possible_contact(pair, [&](std::size_t) { return ++visits, true; });
+  CHECK(visits == 2);
+  CHECK(two.rebuild_count() == 1);
 }
 
 TEST_CASE("a moving frame is never faster than rest: the frame a build chooses") {

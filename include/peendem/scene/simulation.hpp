@@ -766,12 +766,15 @@ private:
     const auto test = [&](std::size_t k) {
       const std::uint32_t i = view.first(k), j = view.second(k);
       const T reach = radius[i] + radius[j];
-      if (touching_offset(i, j).squaredNorm() < reach * reach)
-        touching_.push_back(std::uint32_t(k));
+      const bool touching = touching_offset(i, j).squaredNorm() < reach * reach;
+      if (touching) touching_.push_back(std::uint32_t(k));
+      return touching;
     };
     // A HashedCellList names the few candidates that can touch (the others' gaps at its
-    // references exceed what the moves since could close).
-    if constexpr (requires { pairs_.for_each_possible_contact(test); })
+    // references, or when it last found them apart, exceed what the moves since could close).
+    if constexpr (requires { pairs_.for_each_possible_contact(store_, test); })
+      pairs_.for_each_possible_contact(store_, test);
+    else if constexpr (requires { pairs_.for_each_possible_contact(test); })
       pairs_.for_each_possible_contact(test);
     else
       for (std::size_t k = 0; k < view.size(); ++k) test(k);

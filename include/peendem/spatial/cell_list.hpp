@@ -58,6 +58,15 @@
 // below: right after a build only the ones touching then, more as the moves grow, and the
 // whole list once a move could reach skin/2.
 //
+// Revisits: for_each_possible_contact(store, visit), whose visit says whether the pair touches,
+// also remembers each pair it finds apart: its gap now (lowered for roundings) could close only
+// once the travel bounds given to `update` since add up to half of it, for each particle moves
+// at most their sum (in the frame, and a common shift does not change a pair's gap). The list
+// keeps that sum (the travel clock) and skips the pair until then. Shots side by side in a jet
+// stay apart for many steps: 10 visits a step in the 10,000-shot scene became ~2. The clock
+// starts again at each build or repair, after an update without a bound, and every 1024
+// updates (so that its own rounding, which the thresholds allow for, stays below 2048 eps).
+//
 // Repair: when only the particle set changed (a stream's shot emitted or removed), `update`
 // repairs the list instead of rebuilding it, provided every remaining particle is still within
 // skin/2 of its reference and at most repair_addition_limit particles are new. Kept pairs are
@@ -130,6 +139,7 @@ public:
   /// (see the header); returns whether the list changed.
   bool update(const ParticleStore<T>& store) {
     travel_ = std::numeric_limits<T>::infinity();  // unknown: measure
+    revisits_valid_ = false;                        // ... and forget the pairs' revisits
     return update_measuring(store);
   }
 
@@ -137,6 +147,7 @@ public:
   /// previous update (see the header). A NaN or infinite bound measures, as update(store).
   bool update(const ParticleStore<T>& store, T travel) {
     travel_ += travel;
+    advance_clock(travel);
     if (built_ && !invalidated_ && travel_ <= trusted_travel() && same_particles_noted(store))
       return false;
     return update_measuring(store);
@@ -410,6 +421,31 @@ public:
                                });
   }
 
+  /// As for_each_possible_contact(visit), with `visit(k)` returning whether pair k's spheres
+  /// touch at the positions of `store`, the store of the last update (see "Revisits" in the
+  /// header): a pair found apart is not visited again until the moves since could close its
+  /// gap. Every touching pair is still visited, k ascending.
+  template <class Visit>
+  void for_each_possible_contact(const ParticleStore<T>& store, const Visit& visit) {
+    const std::size_t pair_count = gaps_.size();
+    if (!revisits_valid_) {
+      revisit_.assign(pair_count, T(0));
+      clock_ = T(0);
+      clock_updates_ = 0;
+      revisits_valid_ = true;
+    }
+    const T limit = T(2) * travel_ * (T(1) + T(8) * std::numeric_limits<T>::epsilon());
+    const T clock = clock_;
+    const T *gap = gaps_.data(), *again = revisit_.data();
+    const auto due = [&]<class S>(std::size_t k) {
+      return (load_lanes<S>(gap, k) < S(limit)) & (load_lanes<S>(again, k) <= S(clock));
+    };
+    detail::scan_in_batches<T>(std::size_t(0), pair_count, due,
+                               [&](std::size_t k, bool possible) {
+                                 if (possible && !visit(k)) note_apart(store, k);
+                               });
+  }
+
   /// The candidate pairs of the last build: valid until the next rebuild.
   [[nodiscard]] PairView pairs() const noexcept {
     return {first_.data(), second_.data(), first_.size()};
@@ -491,6 +527,31 @@ private:
     return std::sqrt(largest_squared) * (T(1) + T(16) * std::numeric_limits<T>::epsilon());
   }
 
+  /// The travel clock (see "Revisits" in the header) takes an update's bound; an unknown bound
+  /// forgets the revisits, and so does the 1024th update since they were last forgotten.
+  void advance_clock(T travel) noexcept {
+    if (!revisits_valid_) return;
+    if (!(travel <= std::numeric_limits<T>::max()) || ++clock_updates_ > 1024) {
+      revisits_valid_ = false;
+      return;
+    }
+    clock_ += travel;
+  }
+  /// Pair k's spheres are apart at the store's positions: it is due again when the clock has
+  /// advanced by half its gap, the gap lowered by a relative 16 eps of distance and reach (the
+  /// roundings of this and of the visit's test), the threshold by 2048 eps of the clock (its
+  /// sum's rounding over up to 1024 updates). No gap left: due at every call.
+  void note_apart(const ParticleStore<T>& store, std::size_t k) noexcept {
+    constexpr T eps = std::numeric_limits<T>::epsilon();
+    const std::uint32_t i = first_[k], j = second_[k];
+    const T *x = store.position.x(), *y = store.position.y(), *z = store.position.z();
+    const T dx = x[i] - x[j], dy = y[i] - y[j], dz = z[i] - z[j];
+    const T distance = std::sqrt(dx * dx + dy * dy + dz * dz);
+    const T reach = store.radius(i) + store.radius(j);
+    const T gap = distance - reach - T(16) * eps * (distance + reach);
+    revisit_[k] = gap > T(0) ? clock_ + gap / T(2) - T(2048) * eps * clock_ : T(0);
+  }
+
   /// The particles at the indices are the ones of the last build or repair: the store's stamp
   /// as then, or else the same ids. Only reads, so concurrent const queries do not race.
   [[nodiscard]] bool same_particles(const ParticleStore<T>& store) const noexcept {
@@ -569,6 +630,7 @@ private:
   /// of its distance and reach (the roundings of this and of a contact test; see the header).
   void note_reference_gaps(const T* radius) {
     const std::size_t pair_count = first_.size();
+    revisits_valid_ = false;  // a new list: its pairs' revisits are not known
     gaps_.resize(pair_count);
     for (std::size_t k = 0; k < pair_count; ++k) {
       const std::uint32_t i = first_[k], j = second_[k];
@@ -865,6 +927,11 @@ private:
   std::vector<std::uint32_t> first_, second_, previous_first_, previous_second_;
   std::vector<std::size_t> row_start_;
   std::vector<T> gaps_;  // per pair: the gap at the references, lowered (note_reference_gaps)
+  // Revisits (see the header): per pair, the travel clock at which it is due again (0: now).
+  std::vector<T> revisit_;
+  T clock_ = T(0);                 // the sum of the update travels since the revisits were reset
+  std::uint32_t clock_updates_ = 0;  // updates summed into clock_
+  bool revisits_valid_ = false;
 
   int key_bit_budget_ = 64;  // lowered only by tests, to reach the cell-merging path
   bool allow_dense_ = true;  // cleared only by tests, to reach the sparse path
