@@ -1432,7 +1432,19 @@ private:
     const T* radius = flight_.radius.data();
     T v_max = T(0);
     speed_.resize(n);
-    for (std::size_t u = 0; u < n; ++u) speed_[u] = flight_.velocity(u).norm();
+    {  // |v| of every shot, in xsimd batches (a loop of std::sqrt stays scalar: errno)
+      using B = xsimd::batch<T>;
+      const T *vx = flight_.v[0].data(), *vy = flight_.v[1].data(), *vz = flight_.v[2].data();
+      const auto speed = [&]<class S>(std::size_t u) {
+        using std::sqrt;
+        const S x = load_lanes<S>(vx, u), y = load_lanes<S>(vy, u), z = load_lanes<S>(vz, u);
+        return sqrt(x * x + y * y + z * z);
+      };
+      std::size_t u = 0;
+      for (; u + B::size <= n; u += B::size)
+        speed.template operator()<B>(u).store_unaligned(speed_.data() + u);
+      for (; u < n; ++u) speed_[u] = speed.template operator()<T>(u);
+    }
     for (std::size_t u = 0; u < n; ++u) v_max = std::max(v_max, speed_[u]);
     for (const PendingShot& p : pending_) v_max = std::max(v_max, p.init.velocity.norm());
     const T v_cap = mr.speed_margin * v_max;
