@@ -56,13 +56,17 @@ SceneSettings<double> nozzle_settings(std::size_t shots, int substeps) {
   return s;
 }
 
-/// The impact log of a free stream (no shot-shot contacts), by shot id.
+/// The impact log of a free stream (no shot-shot contacts), by shot id; on the rectangle, or
+/// on the top face of the paper's 30 mm cube (a Box, whose gap the multi-rate sort takes in
+/// xsimd batches).
 std::map<std::uint64_t, TargetImpact<double>> free_stream(int substeps, bool jumps = true,
-                                                          std::uint64_t* fine_steps = nullptr) {
+                                                          std::uint64_t* fine_steps = nullptr,
+                                                          bool box = false) {
   auto p = paper_nozzle_parameters<double>(100.0, 60.0);
   p.seed = 4;
   auto settings = nozzle_settings(scale_shots, substeps);
   settings.multi_rate.ballistic_jumps = jumps;
+  if (box) settings.target = Box<double>(V3(-15e-3, -15e-3, -30e-3), V3(15e-3, 15e-3, 0));
   Simulation sim(settings, HertzMindlinExact{}, FixedRestitution<double>(0.4), NoPairs{},
                  CircularNozzle<double>(p), ImpactLog<double>{});
   CHECK(sim.run({}) == StopReason::drained);
@@ -95,23 +99,27 @@ void check_same_velocities(const std::map<std::uint64_t, V3>& other,
 }  // namespace
 
 TEST_CASE("a free stream: the same impacts as fixed stepping, at the emitted velocity") {
-  const auto fixed = free_stream(0);
-  for (const auto& setting : {std::pair{2, true}, {16, true}, {64, true}, {64, false}}) {
-    // (Named copies: CAPTURE's lambda may not capture structured bindings in clang 14.)
-    const int substeps = setting.first;
-    const bool jumps = setting.second;
-    CAPTURE(substeps);
-    CAPTURE(jumps);
-    const auto multi = free_stream(substeps, jumps);
-    REQUIRE(fixed.size() == scale_shots);
-    REQUIRE(multi.size() == fixed.size());
-    for (const auto& [id, f] : fixed) {
-      const auto& m = multi.at(id);
-      CHECK(m.velocity == f.velocity);  // free flight leaves it exactly as emitted
-      CHECK(std::abs(m.time - f.time) <= 1e-12 * f.time);
-      CHECK((m.point - f.point).norm() <= 1e-12);
-      CHECK((m.rebound_velocity - f.rebound_velocity).norm() <= 1e-9 * f.impact_speed);
-      CHECK(m.peak_normal_force == doctest::Approx(f.peak_normal_force).epsilon(1e-9).scale(0));
+  for (const bool box : {false, true}) {  // the rectangle, the cube's top face
+    CAPTURE(box);
+    const auto fixed = free_stream(0, true, nullptr, box);
+    for (const auto& setting : {std::pair{2, true}, {16, true}, {64, true}, {64, false}}) {
+      // (Named copies: CAPTURE's lambda may not capture structured bindings in clang 14.)
+      const int substeps = setting.first;
+      const bool jumps = setting.second;
+      CAPTURE(substeps);
+      CAPTURE(jumps);
+      const auto multi = free_stream(substeps, jumps, nullptr, box);
+      REQUIRE(fixed.size() == scale_shots);
+      REQUIRE(multi.size() == fixed.size());
+      for (const auto& [id, f] : fixed) {
+        const auto& m = multi.at(id);
+        CHECK(m.velocity == f.velocity);  // free flight leaves it exactly as emitted
+        CHECK(std::abs(m.time - f.time) <= 1e-12 * f.time);
+        CHECK((m.point - f.point).norm() <= 1e-12);
+        CHECK((m.rebound_velocity - f.rebound_velocity).norm() <= 1e-9 * f.impact_speed);
+        CHECK(m.peak_normal_force ==
+              doctest::Approx(f.peak_normal_force).epsilon(1e-9).scale(0));
+      }
     }
   }
 }

@@ -1484,7 +1484,24 @@ private:
     // of the shots already active, so every shot takes it; a mesh's is not.
     std::visit(
         [&](const auto& wall) {
-          constexpr bool analytic = !std::is_same_v<std::decay_t<decltype(wall)>, MeshTarget<T>>;
+          using Wall = std::decay_t<decltype(wall)>;
+          constexpr bool analytic = !std::is_same_v<Wall, MeshTarget<T>>;
+          if constexpr (std::is_same_v<Wall, Box<T>>) {
+            // Box::gap in xsimd batches (its square root is most of the test's cost).
+            wall_gap_.resize(n);
+            const T *x = flight_.x[0].data(), *y = flight_.x[1].data(), *z = flight_.x[2].data();
+            const auto gap_of = [&]<class S>(std::size_t u) {
+              return box_gap_lanes<S>(wall, load_lanes<S>(x, u), load_lanes<S>(y, u),
+                                      load_lanes<S>(z, u), load_lanes<S>(radius, u));
+            };
+            using B = xsimd::batch<T>;
+            std::size_t u = 0;
+            for (; u + B::size <= n; u += B::size)
+              gap_of.template operator()<B>(u).store_unaligned(wall_gap_.data() + u);
+            for (; u < n; ++u) wall_gap_[u] = gap_of.template operator()<T>(u);
+            for (u = 0; u < n; ++u) active_[u] |= !(wall_gap_[u] > own_reach_[u]);  // NaN: active
+            return;
+          }
           for (std::size_t u = 0; u < n; ++u) {
             if constexpr (!analytic)
               if (active_[u]) continue;
@@ -1843,6 +1860,22 @@ private:
     else return -wall.contact(centre, radius).overlap;
   }
 
+  /// Box::gap of spheres (x, y, z, radius) as T or an xsimd batch S of them, in the box's own
+  /// arithmetic: the clamp's max then min as std::max / std::min order them (a NaN coordinate
+  /// stays NaN), the norm as the sum of the three squares.
+  template <class S>
+  static S box_gap_lanes(const Box<T>& box, const S& x, const S& y, const S& z, const S& radius) {
+    using std::sqrt;
+    const Vector3 &lo = box.min_corner(), &hi = box.max_corner();
+    const auto beyond = [](const S& c, T low, T high) {
+      const S above_low = select(c < S(low), S(low), c);           // std::max(c, low)
+      return c - select(S(high) < above_low, S(high), above_low);  // ... std::min(., high)
+    };
+    const S dx = beyond(x, lo[0], hi[0]), dy = beyond(y, lo[1], hi[1]);
+    const S dz = beyond(z, lo[2], hi[2]);
+    return sqrt(dx * dx + dy * dy + dz * dz) - radius;
+  }
+
   static T segment_distance(const Vector3& x, const Vector3& a, const Vector3& b) noexcept {
     const Vector3 ab = b - a;
     const T length2 = ab.squaredNorm();
@@ -2196,6 +2229,7 @@ private:
   std::vector<T> speed_, own_reach_, cap_reach_;
   std::vector<unsigned char> active_;
   FlightArrays flight_;  ///< sort_active's copy of the shots in flight
+  std::vector<T> wall_gap_;  ///< sort_active's gaps of those shots to a Box target
   // activate_close_pairs: the free shots' certificates (as ballistic_, absent without pairs),
   // those of the shots turning free (by particle-store index), and its work arrays.
   [[no_unique_address]] std::conditional_t<has_shot_shot, std::vector<T>, detail::Empty<7>>
