@@ -595,11 +595,12 @@ TEST_CASE_TEMPLATE("revisits: a pair found apart is skipped until the moves coul
   CHECK(visited.size() <= 13);
   CHECK(visited.back() == 44);
 
-  // An update without a bound forgets the revisits: found apart, then moved into contact in
-  // one jump, the pair is named at once.
+  // An update without a bound forgets the revisits: found apart after a bounded update, then
+  // moved into contact in one jump, the pair is named at once and at the next bounded update.
   pair.position.set(0, V3<T>(T(5e-4), T(0), T(0)));
   pair.position.set(1, V3<T>(T(1e-3), T(0), T(0)));
   two.update(pair);
+  two.update(pair, T(1e-9));
   int visits = 0;
   two.for_each_possible_contact(pair, [&](std::size_t) { return ++visits, false; });
   CHECK(visits == 1);  // (the measured move, 0.5 mm, names it by the reference gap)
@@ -607,6 +608,9 @@ TEST_CASE_TEMPLATE("revisits: a pair found apart is skipped until the moves coul
   two.update(pair);
   two.for_each_possible_contact(pair, [&](std::size_t) { return ++visits, true; });
   CHECK(visits == 2);
+  two.update(pair, T(1e-9));
+  two.for_each_possible_contact(pair, [&](std::size_t) { return ++visits, true; });
+  CHECK(visits == 3);
   CHECK(two.rebuild_count() == 1);
 }
 

@@ -63,9 +63,10 @@
 // once the travel bounds given to `update` since add up to half of it, for each particle moves
 // at most their sum (in the frame, and a common shift does not change a pair's gap). The list
 // keeps that sum (the travel clock) and skips the pair until then. Shots side by side in a jet
-// stay apart for many steps: 10 visits a step in the 10,000-shot scene became ~2. The clock
+// stay apart for many steps: 10 visits a step in the 10,000-shot scene became 1.4. The clock
 // starts again at each build or repair, after an update without a bound, and every 1024
 // updates (so that its own rounding, which the thresholds allow for, stays below 2048 eps).
+// After an update without a bound the call visits as for_each_possible_contact(visit) does.
 //
 // Repair: when only the particle set changed (a stream's shot emitted or removed), `update`
 // repairs the list instead of rebuilding it, provided every remaining particle is still within
@@ -140,6 +141,7 @@ public:
   bool update(const ParticleStore<T>& store) {
     travel_ = std::numeric_limits<T>::infinity();  // unknown: measure
     revisits_valid_ = false;                        // ... and forget the pairs' revisits
+    bounded_ = false;
     return update_measuring(store);
   }
 
@@ -147,6 +149,7 @@ public:
   /// previous update (see the header). A NaN or infinite bound measures, as update(store).
   bool update(const ParticleStore<T>& store, T travel) {
     travel_ += travel;
+    bounded_ = travel <= std::numeric_limits<T>::max();
     advance_clock(travel);
     if (built_ && !invalidated_ && travel_ <= trusted_travel() && same_particles_noted(store))
       return false;
@@ -427,6 +430,11 @@ public:
   /// gap. Every touching pair is still visited, k ascending.
   template <class Visit>
   void for_each_possible_contact(const ParticleStore<T>& store, const Visit& visit) {
+    // Moved by an unknown amount (a bed under gravity, at every step): no clock to go by.
+    if (!bounded_) {
+      for_each_possible_contact([&](std::size_t k) { visit(k); });
+      return;
+    }
     const std::size_t pair_count = gaps_.size();
     if (!revisits_valid_) {
       revisit_.assign(pair_count, T(0));
@@ -932,6 +940,7 @@ private:
   T clock_ = T(0);                 // the sum of the update travels since the revisits were reset
   std::uint32_t clock_updates_ = 0;  // updates summed into clock_
   bool revisits_valid_ = false;
+  bool bounded_ = false;  // the last update had a finite travel bound
 
   int key_bit_budget_ = 64;  // lowered only by tests, to reach the cell-merging path
   bool allow_dense_ = true;  // cleared only by tests, to reach the sparse path
