@@ -559,7 +559,7 @@ TEST_CASE_TEMPLATE("revisits: a pair found apart is skipped until the moves coul
   CAPTURE(told_visits);
   CAPTURE(touching);
   // Both visit every touching pair at every step; of the visits to pairs apart, the second
-  // list makes several times fewer (53,000 against 5,500 here).
+  // list makes several times fewer (53,001 against 5,672 here, double).
   REQUIRE(told_visits >= touching);
   CHECK((told_visits - touching) * 5 < plain_visits - touching);
   // Two spheres 1 mm apart (radius 0.1 mm, gap 0.8 mm) closing at 200 m/s, each move bounded
