@@ -602,14 +602,23 @@ TEST_CASE_TEMPLATE("revisits: a pair found apart is skipped until the moves coul
   two.update(pair);
   two.update(pair, T(1e-9));
   int visits = 0;
-  two.for_each_possible_contact(pair, [&](std::size_t) { return ++visits, false; });
+  two.for_each_possible_contact(pair, [&](std::size_t) {
+    ++visits;
+    return false;
+  });
   CHECK(visits == 1);  // (the measured move, 0.5 mm, names it by the reference gap)
   pair.position.set(1, V3<T>(T(6.5e-4), T(0), T(0)));
   two.update(pair);
-  two.for_each_possible_contact(pair, [&](std::size_t) { return ++visits, true; });
+  two.for_each_possible_contact(pair, [&](std::size_t) {
+    ++visits;
+    return true;
+  });
   CHECK(visits == 2);
   two.update(pair, T(1e-9));
-  two.for_each_possible_contact(pair, [&](std::size_t) { return ++visits, true; });
+  two.for_each_possible_contact(pair, [&](std::size_t) {
+    ++visits;
+    return true;
+  });
   CHECK(visits == 3);
   CHECK(two.rebuild_count() == 1);
 }
