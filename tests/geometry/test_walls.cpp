@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include <xsimd/xsimd.hpp>
+
 #include "peendem/geometry/walls.hpp"
 
 using peendem::Box;
@@ -165,6 +167,45 @@ TEST_CASE("box: face_at names the face a point is on, ties to the top") {
 // Independent check: the distance to the surface is the distance to the nearest of a dense
 // set of surface samples (spacing h: sampled distance exceeds the true one by at most h/sqrt2),
 // and the returned point is on the surface and no farther than any sample.
+TEST_CASE("box: gap() is minus the contact's overlap outside, the same for an xsimd batch") {
+  // Centres around and inside a box, one at a time and eight (or the batch's lanes) at a
+  // time: outside, gap() is the distance to the surface less the radius, as contact() gives
+  // it; inside, minus the radius; every lane of gap_of on a batch equals gap() within a few
+  // roundings of the distance (the compiler may fuse the batch's multiply-adds otherwise than
+  // the scalar's); a NaN coordinate gives NaN.
+  using V = V3<double>;
+  using B = xsimd::batch<double>;
+  constexpr double eps = std::numeric_limits<double>::epsilon();
+  const Box<double> box(V(-0.4, 0.1, -1), V(0.6, 0.9, 0));
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1.5, 1.5);
+  alignas(64) double x[B::size], y[B::size], z[B::size], r[B::size], gaps[B::size];
+  int outside = 0;
+  for (int trial = 0; trial < 64; ++trial) {
+    for (std::size_t k = 0; k < B::size; ++k) {
+      x[k] = u(rng), y[k] = u(rng), z[k] = u(rng), r[k] = 0.05 + 0.01 * double(k);
+      const V c(x[k], y[k], z[k]);
+      const double gap = box.gap(c, r[k]);
+      const bool inside = (c.array() > V(-0.4, 0.1, -1).array()).all() &&
+                          (c.array() < V(0.6, 0.9, 0).array()).all();
+      outside += !inside;
+      if (inside) CHECK(gap == -r[k]);
+      else CHECK(gap == doctest::Approx(-box.contact(c, r[k]).overlap).epsilon(1e-12).scale(0));
+    }
+    box.gap_of(B::load_aligned(x), B::load_aligned(y), B::load_aligned(z), B::load_aligned(r))
+        .store_aligned(gaps);
+    for (std::size_t k = 0; k < B::size; ++k) {
+      const double gap = box.gap(V(x[k], y[k], z[k]), r[k]);
+      CHECK(std::abs(gaps[k] - gap) <= 8 * eps * (std::abs(gap) + r[k]));
+    }
+  }
+  CHECK(outside > 64);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  CHECK(std::isnan(box.gap(V(nan, 0.5, 1), 0.1)));
+  CHECK(std::isnan(box.gap(V(0, 0.5, nan), 0.1)));
+  CHECK(xsimd::any(xsimd::isnan(box.gap_of(B(0.0), B(nan), B(1.0), B(0.1)))));
+}
+
 TEST_CASE("box: contact matches brute-force sampling of the surface") {
   using V = V3<double>;
   const V lo(-0.4, 0.1, -1), hi(0.6, 0.9, 0);

@@ -1,7 +1,8 @@
 // peendem/geometry/walls.hpp: analytic rigid walls a sphere can touch: Plane, Rectangle, Box.
 // SI units (m). Each `contact(centre, radius)` returns a WallContact (wall_contact.hpp) for any
 // sphere: overlap > 0 in contact, minus the gap otherwise. Scalar T only (double, float): the
-// region tests branch, so these are not written for SIMD batches.
+// region tests branch, so these are not written for SIMD batches; Box's branch-free gap alone
+// is (gap_of, for the multi-rate sort's pass over every shot).
 #pragma once
 
 #include <Eigen/Core>
@@ -12,6 +13,7 @@
 #include <limits>
 
 #include "peendem/core/error.hpp"
+#include "peendem/core/lanes.hpp"
 #include "peendem/geometry/wall_contact.hpp"
 
 namespace peendem {
@@ -183,11 +185,27 @@ public:
 
   /// Minus contact(centre, radius).overlap for a centre outside the box, without the contact's
   /// other parts (the cheap test the scene's loops run first); for a centre inside, -radius,
-  /// above the true gap but below every threshold >= 0 such a test uses. Flattened: GCC 12
-  /// otherwise calls Eigen's norm out of line in some of the scene's loops (~20 instructions a
-  /// call, the same arithmetic).
+  /// above the true gap but below every threshold >= 0 such a test uses. Flattened, so that the
+  /// scene's loops have it inline (GCC 12 called the Eigen norm of its first form out of line,
+  /// ~20 instructions a call).
   [[nodiscard, gnu::flatten]] T gap(const Vector3& centre, T radius) const {
-    return (centre - centre.cwiseMax(min_).cwiseMin(max_)).norm() - radius;
+    return gap_of<T>(centre.x(), centre.y(), centre.z(), radius);
+  }
+  /// gap() of spheres (x, y, z, radius) as S = T or an xsimd batch of T: the centre clamped to
+  /// the box (max then min, ordered as std::max / std::min order them, so a NaN coordinate stays
+  /// NaN), the distance to it as the square root of the three squares' sum, less the radius.
+  /// One formula for both; a batch's last bit may differ from a scalar's where the compiler
+  /// fuses their multiply-adds differently.
+  template <class S>
+  [[nodiscard]] S gap_of(const S& x, const S& y, const S& z, const S& radius) const {
+    using std::sqrt;
+    const auto beyond = [](const S& c, T low, T high) {
+      const S above_low = select(c < S(low), S(low), c);           // std::max(c, low)
+      return c - select(S(high) < above_low, S(high), above_low);  // ... std::min(., high)
+    };
+    const S dx = beyond(x, min_.x(), max_.x()), dy = beyond(y, min_.y(), max_.y());
+    const S dz = beyond(z, min_.z(), max_.z());
+    return sqrt(dx * dx + dy * dy + dz * dz) - radius;
   }
 
 private:

@@ -1433,17 +1433,12 @@ private:
     T v_max = T(0);
     speed_.resize(n);
     {  // |v| of every shot, in xsimd batches (a loop of std::sqrt stays scalar: errno)
-      using B = xsimd::batch<T>;
       const T *vx = flight_.v[0].data(), *vy = flight_.v[1].data(), *vz = flight_.v[2].data();
-      const auto speed = [&]<class S>(std::size_t u) {
+      detail::fill_in_batches(speed_.data(), n, [&]<class S>(std::size_t u) {
         using std::sqrt;
         const S x = load_lanes<S>(vx, u), y = load_lanes<S>(vy, u), z = load_lanes<S>(vz, u);
         return sqrt(x * x + y * y + z * z);
-      };
-      std::size_t u = 0;
-      for (; u + B::size <= n; u += B::size)
-        speed.template operator()<B>(u).store_unaligned(speed_.data() + u);
-      for (; u < n; ++u) speed_[u] = speed.template operator()<T>(u);
+      });
     }
     for (std::size_t u = 0; u < n; ++u) v_max = std::max(v_max, speed_[u]);
     for (const PendingShot& p : pending_) v_max = std::max(v_max, p.init.velocity.norm());
@@ -1490,16 +1485,12 @@ private:
             // Box::gap in xsimd batches (its square root is most of the test's cost).
             wall_gap_.resize(n);
             const T *x = flight_.x[0].data(), *y = flight_.x[1].data(), *z = flight_.x[2].data();
-            const auto gap_of = [&]<class S>(std::size_t u) {
-              return box_gap_lanes<S>(wall, load_lanes<S>(x, u), load_lanes<S>(y, u),
-                                      load_lanes<S>(z, u), load_lanes<S>(radius, u));
-            };
-            using B = xsimd::batch<T>;
-            std::size_t u = 0;
-            for (; u + B::size <= n; u += B::size)
-              gap_of.template operator()<B>(u).store_unaligned(wall_gap_.data() + u);
-            for (; u < n; ++u) wall_gap_[u] = gap_of.template operator()<T>(u);
-            for (u = 0; u < n; ++u) active_[u] |= !(wall_gap_[u] > own_reach_[u]);  // NaN: active
+            detail::fill_in_batches(wall_gap_.data(), n, [&]<class S>(std::size_t u) {
+              return wall.template gap_of<S>(load_lanes<S>(x, u), load_lanes<S>(y, u),
+                                             load_lanes<S>(z, u), load_lanes<S>(radius, u));
+            });
+            for (std::size_t u = 0; u < n; ++u)
+              active_[u] |= !(wall_gap_[u] > own_reach_[u]);  // NaN: active
             return;
           }
           for (std::size_t u = 0; u < n; ++u) {
@@ -1858,22 +1849,6 @@ private:
   static T wall_gap(const Wall& wall, const Vector3& centre, T radius) {
     if constexpr (requires { wall.gap(centre, radius); }) return wall.gap(centre, radius);
     else return -wall.contact(centre, radius).overlap;
-  }
-
-  /// Box::gap of spheres (x, y, z, radius) as T or an xsimd batch S of them, in the box's own
-  /// arithmetic: the clamp's max then min as std::max / std::min order them (a NaN coordinate
-  /// stays NaN), the norm as the sum of the three squares.
-  template <class S>
-  static S box_gap_lanes(const Box<T>& box, const S& x, const S& y, const S& z, const S& radius) {
-    using std::sqrt;
-    const Vector3 &lo = box.min_corner(), &hi = box.max_corner();
-    const auto beyond = [](const S& c, T low, T high) {
-      const S above_low = select(c < S(low), S(low), c);           // std::max(c, low)
-      return c - select(S(high) < above_low, S(high), above_low);  // ... std::min(., high)
-    };
-    const S dx = beyond(x, lo[0], hi[0]), dy = beyond(y, lo[1], hi[1]);
-    const S dz = beyond(z, lo[2], hi[2]);
-    return sqrt(dx * dx + dy * dy + dz * dz) - radius;
   }
 
   static T segment_distance(const Vector3& x, const Vector3& a, const Vector3& b) noexcept {

@@ -27,4 +27,14 @@ inline void scan_in_batches(Index begin, Index end, const Test& test, const Keep
   for (; q < end; ++q) keep(q, test.template operator()<T>(q));
 }
 
+/// out[q] = value.template operator()<S>(q) for every q in [0, n): over whole batches with
+/// S = xsimd::batch<T>, stored unaligned, for the tail with S = T.
+template <class T, class Value>
+inline void fill_in_batches(T* out, std::size_t n, const Value& value) {
+  using B = xsimd::batch<T>;
+  std::size_t q = 0;
+  for (; q + B::size <= n; q += B::size) value.template operator()<B>(q).store_unaligned(out + q);
+  for (; q < n; ++q) out[q] = value.template operator()<T>(q);
+}
+
 }  // namespace peendem::detail
