@@ -418,10 +418,10 @@ public:
     const auto below = [&]<class S>(std::size_t k) {
       return load_lanes<S>(gap, k) < S(limit);
     };
-    detail::scan_in_batches<T>(std::size_t(0), gaps_.size(), below,
-                               [&](std::size_t k, bool possible) {
-                                 if (possible) visit(k);
-                               });
+    detail::scan_in_padded_batches<T>(std::size_t(0), first_.size(), below,
+                                      [&](std::size_t k, bool possible) {
+                                        if (possible) visit(k);
+                                      });
   }
 
   /// As for_each_possible_contact(visit), with `visit(k)` returning whether pair k's spheres
@@ -435,9 +435,9 @@ public:
       for_each_possible_contact([&](std::size_t k) { visit(k); });
       return;
     }
-    const std::size_t pair_count = gaps_.size();
+    const std::size_t pair_count = first_.size();
     if (!revisits_valid_) {
-      revisit_.assign(pair_count, T(0));
+      revisit_.assign(pair_count + xsimd::batch<T>::size, T(0));  // padded as gaps_ is
       clock_ = T(0);
       clock_updates_ = 0;
       revisits_valid_ = true;
@@ -448,10 +448,10 @@ public:
     const auto due = [&]<class S>(std::size_t k) {
       return (load_lanes<S>(gap, k) < S(limit)) & (load_lanes<S>(again, k) <= S(clock));
     };
-    detail::scan_in_batches<T>(std::size_t(0), pair_count, due,
-                               [&](std::size_t k, bool possible) {
-                                 if (possible && !visit(k)) note_apart(store, k);
-                               });
+    detail::scan_in_padded_batches<T>(std::size_t(0), pair_count, due,
+                                      [&](std::size_t k, bool possible) {
+                                        if (possible && !visit(k)) note_apart(store, k);
+                                      });
   }
 
   /// The candidate pairs of the last build: valid until the next rebuild.
@@ -635,11 +635,13 @@ private:
     note_reference_gaps(radius);
   }
   /// gaps_: each pair's gap between its spheres at the references, lowered by a relative 8 eps
-  /// of its distance and reach (the roundings of this and of a contact test; see the header).
+  /// of its distance and reach (the roundings of this and of a contact test; see the header);
+  /// a batch of room past the last pair, for the padded scans (read, never visited).
   void note_reference_gaps(const T* radius) {
     const std::size_t pair_count = first_.size();
     revisits_valid_ = false;  // a new list: its pairs' revisits are not known
-    gaps_.resize(pair_count);
+    gaps_.resize(pair_count + xsimd::batch<T>::size);
+    std::fill(gaps_.begin() + std::ptrdiff_t(pair_count), gaps_.end(), T(0));
     for (std::size_t k = 0; k < pair_count; ++k) {
       const std::uint32_t i = first_[k], j = second_[k];
       const T dx = ref_x_[i] - ref_x_[j], dy = ref_y_[i] - ref_y_[j], dz = ref_z_[i] - ref_z_[j];
@@ -666,10 +668,12 @@ private:
   /// The particles' positions and radii in order_, into sorted_*.
   void gather_sorted(const ParticleStore<T>& store) {
     const std::size_t n = store.size();
-    sorted_x_.resize(n);
-    sorted_y_.resize(n);
-    sorted_z_.resize(n);
-    sorted_radius_.resize(n);
+    // A batch's room past the last particle, for the sweep's padded scans (read, never kept).
+    const std::size_t padded = n + xsimd::batch<T>::size;
+    for (std::vector<T>* sorted : {&sorted_x_, &sorted_y_, &sorted_z_, &sorted_radius_}) {
+      sorted->resize(padded);
+      std::fill(sorted->begin() + std::ptrdiff_t(n), sorted->end(), T(0));
+    }
     const T *x = store.position.x(), *y = store.position.y(), *z = store.position.z();
     const T* radius = store.radius();
     for (std::size_t p = 0; p < n; ++p) {
@@ -779,13 +783,16 @@ private:
     const T* radius = store.radius();
     for (const std::uint32_t a : added_) {
       const T xa = rx[a], ya = ry[a], za = rz[a], ra = radius[a] + skin_;
-      for (std::size_t q = 0; q < n; ++q) {
+      const auto near = [&]<class S>(std::size_t q) {
+        return within_cutoff<S>(xa, ya, za, ra, rx, ry, rz, radius, q);
+      };
+      // In batches (most hold no candidate): every other particle, except a new one that
+      // comes earlier in added_ (met already).
+      detail::scan_in_batches<T>(std::size_t(0), n, near, [&](std::size_t q, bool within) {
         out[count] = pack_pair(a, q, index_bits);
-        // Every other particle, except a new one that comes earlier in added_ (met already).
         const bool first_meeting = old_index_[q] != none || q > a;
-        count += first_meeting & (q != a) &
-                 within_cutoff<T>(xa, ya, za, ra, rx, ry, rz, radius, q);
-      }
+        count += first_meeting & (q != a) & within;
+      });
     }
 
     // Keep the previous list for previous_pair_index(); take the new state.
@@ -837,12 +844,14 @@ private:
     }
     detail::radix_sort(keys_, spare_keys_, &order_, &spare_order_, n,
                        int(std::bit_width(last_slab)), histogram_);
-    // The windows' sizes: particles after p in its slab and in the next one.
+    // The windows: particles after p in its slab and in the next one, up to window_end_[p].
     const std::uint64_t* key = keys_.data();
+    window_end_.resize(n);
     std::size_t window_sum = 0;
     for (std::size_t p = 0, e = 0; p < n; ++p) {
       e = std::max(e, p + 1);
       while (e < n && key[e] <= key[p] + 1) ++e;
+      window_end_[p] = e;
       window_sum += e - p - 1;
     }
     if (window_sum > sweep_window_limit * n) return false;
@@ -855,9 +864,8 @@ private:
     const T *sx = sorted_x_.data(), *sy = sorted_y_.data(), *sz = sorted_z_.data();
     const T* sr = sorted_radius_.data();
     const std::uint32_t* index = order_.data();
-    for (std::size_t p = 0, e = 0; p < n; ++p) {
-      e = std::max(e, p + 1);
-      while (e < n && key[e] <= key[p] + 1) ++e;
+    for (std::size_t p = 0; p < n; ++p) {
+      const std::size_t e = window_end_[p];
       const T xp = sx[p], yp = sy[p], zp = sz[p], rp = sr[p] + skin_;
       const std::uint64_t ip = index[p];
       const auto keep = [&](std::size_t q, bool near) {
@@ -867,7 +875,7 @@ private:
       const auto near = [&]<class S>(std::size_t q) {
         return within_cutoff<S>(xp, yp, zp, rp, sx, sy, sz, sr, q);
       };
-      detail::scan_in_batches<T>(p + 1, e, near, keep);  // most batches hold no candidate
+      detail::scan_in_padded_batches<T>(p + 1, e, near, keep);  // most hold no candidate
     }
     take_found_pairs(count, index_bits, n, store.radius());
     finish_build({n, count, 0, 0, 0, int(std::bit_width(last_slab)), false, h, true});
@@ -956,6 +964,7 @@ private:
   std::vector<std::uint32_t> dense_start_;
   std::vector<std::uint64_t> compressed_cell_[3];
   std::vector<T> sorted_x_, sorted_y_, sorted_z_, sorted_radius_;
+  std::vector<std::size_t> window_end_;  // the sweep's window of each sorted particle
   std::vector<T> spare_ref_x_, spare_ref_y_, spare_ref_z_;
   std::vector<std::uint32_t> new_index_, old_index_, added_;
 };

@@ -27,6 +27,35 @@ inline void scan_in_batches(Index begin, Index end, const Test& test, const Keep
   for (; q < end; ++q) keep(q, test.template operator()<T>(q));
 }
 
+/// Lanes of a batch of T ahead of its first one: 0, 1, ..., size - 1.
+template <class T>
+inline xsimd::batch<T> lane_offsets() noexcept {
+  using B = xsimd::batch<T>;
+  alignas(64) T lane[B::size];
+  for (std::size_t k = 0; k < B::size; ++k) lane[k] = T(k);
+  return B::load_aligned(lane);
+}
+
+/// As scan_in_batches, for a test whose arrays can be read up to a whole batch past `end`
+/// (padded): the last, partial batch is tested as a batch too, its lanes from `end` on masked
+/// off, instead of one candidate at a time. keep(q, near) is called for q < end only, every q
+/// of a batch with a near lane; a batch's lanes and the tail's scalars are the same formula
+/// (equal to the last bit only where the compiler fuses both alike).
+template <class T, class Index, class Test, class Keep>
+inline void scan_in_padded_batches(Index begin, Index end, const Test& test, const Keep& keep) {
+  using B = xsimd::batch<T>;
+  for (Index q = begin; q < end; q += Index(B::size)) {
+    auto near = test.template operator()<B>(q);
+    const std::size_t left = std::size_t(end - q);
+    if (left < B::size) near = near & (lane_offsets<T>() < B(T(left)));
+    if (!xsimd::any(near)) continue;
+    alignas(64) T flag[B::size];
+    xsimd::select(near, B(T(1)), B(T(0))).store_aligned(flag);
+    const std::size_t lanes = left < B::size ? left : B::size;
+    for (std::size_t k = 0; k < lanes; ++k) keep(q + Index(k), flag[k] != T(0));
+  }
+}
+
 /// out[q] = value.template operator()<S>(q) for every q in [0, n): over whole batches with
 /// S = xsimd::batch<T>, stored unaligned, for the tail with S = T.
 template <class T, class Value>
