@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <numbers>
 #include <sstream>
 #include <string>
@@ -509,6 +510,67 @@ TEST_CASE("quiet shots: a shot shots_to_check() leaves out only drifted, in the 
         CHECK(record.listed_steps == 0);
       }
     }
+}
+
+namespace {
+
+/// Counts, per shot id, the steps at which shots_to_check() lists the shot.
+struct ListedCounter {
+  std::map<ParticleStore<double>::id_type, int>* listed;
+  template <class Sim>
+  void on_step(const Sim& sim) const {
+    if (const auto* shots = sim.shots_to_check())
+      for (const std::uint32_t i : *shots) ++(*listed)[sim.particles().id(i)];
+  }
+};
+
+}  // namespace
+
+TEST_CASE("quiet shots around the cube: straight paths onto each face, past its edges, away") {
+  // Shots aimed at the cube's faces from every side (axis-aligned velocities too, so zero
+  // components), and shots whose straight paths pass it, run parallel to its top face or
+  // leave it: each one left out must be clear of the target and inside the domain (the
+  // checker), and a shot whose path never comes within the contact test's reach of the cube
+  // is listed at a handful of steps only, not at a test every few hundred steps that a bound
+  // from its distance alone would ask for.
+  const double dt = 0.2 * rayleigh_time_step(shot_radius, Material<double>::steel());
+  SceneSettings<double> settings;
+  settings.time_step = dt;
+  settings.target = Box<double>(V3(-15e-3, -15e-3, -30e-3), V3(15e-3, 15e-3, 0));
+  settings.domain_lower = V3(-25e-3, -25e-3, -40e-3);
+  settings.domain_upper = V3(25e-3, 25e-3, 12e-3);
+  const double v = 50;
+  const std::vector<std::pair<V3, V3>> onto = {  // position (mm), velocity (m/s)
+      {V3(-20, 0, -15), V3(v, 0, 0)},   {V3(20, 3, -10), V3(-v, 0, 0)},
+      {V3(0, -20, -20), V3(0, v, 0)},   {V3(4, 20, -5), V3(0, -v, 0)},
+      {V3(2, -3, -35), V3(0, 0, v)},    {V3(1, 1, 8), V3(0, 0, -v)},
+      {V3(-19, -19, 4), V3(v, v, -v)},  {V3(-18, 10, 3), V3(v, -0.3 * v, -v)}};
+  const std::vector<std::pair<V3, V3>> past = {
+      {V3(-16, 0, 10), V3(0, 0, -v)},         // beside the -x face, 1 mm out, down the side
+      {V3(-22, -12, 6), V3(v, -v, -v)},       // past the corner (-15, -15, 0), 3 mm clear
+      {V3(-20, 5, 1.5), V3(v, 0, 0)},         // parallel to the top face, 1.2 mm above it
+      {V3(3, -2, 1), V3(0.2 * v, 0.1 * v, v)}};  // away from the top face
+  std::vector<ScheduledShot<double>> shots;
+  for (const auto* group : {&onto, &past})
+    for (const auto& [x, u] : *group)  // mm to m; one every mm of flight
+      shots.push_back(shot_at(1e-3 * x, u, 1e-3 * double(shots.size()) / v));
+  settings.shot_limit = shots.size();
+  QuietShotChecker::Record record;
+  std::map<ParticleStore<double>::id_type, int> listed;
+  Simulation sim(settings, HertzExact{}, FixedRestitution<double>(0.5), NoPairs{},
+                 ShotList<double>(shots), CollisionCounter{}, QuietShotChecker{&record},
+                 ListedCounter{&listed});
+  CHECK(sim.run({}) == StopReason::drained);
+  CAPTURE(record.first_failure);
+  CHECK(record.failures == 0);
+  CHECK(sim.observer<CollisionCounter>().shot_target == onto.size());
+  CHECK(double(record.listed_steps) > 0.9 * double(record.steps));
+  for (std::size_t k = 0; k < past.size(); ++k) {
+    CAPTURE(k);
+    const auto id = ParticleStore<double>::id_type(onto.size() + k);
+    CHECK(listed[id] >= 1);  // at least when it enters
+    CHECK(listed[id] <= 4);
+  }
 }
 
 TEST_CASE("a force set through particles() acts in the next half-kick, then the evaluation clears it") {

@@ -1013,11 +1013,13 @@ private:
   }
 
   /// Steps after this one for which shot i, flying straight on at its velocity, stays
-  /// inside the domain and far from the wall by list_near_wall's test: its distance to the
-  /// wall beyond that test's reach, or to the nearest domain bound if less, over the most its
-  /// step can cover along a path (dt (|vx| + |vy| + |vz|)). Relative slacks of 1e-9 cover the
-  /// test's margin and roundings, and the roundings of the drifts it predicts (under 2^20 of
-  /// them); a NaN gives 0.
+  /// inside the domain and far from the wall by list_near_wall's test. Two bounds on each of
+  /// the wall's and the domain's steps, of which it takes the larger: its distance to the wall
+  /// beyond that test's reach (to the nearest domain bound) over the most its step can cover
+  /// along any path (dt (|vx| + |vy| + |vz|)); and the steps its straight path takes to come
+  /// within that reach (to leave the domain): never for a shot flying away from the target
+  /// (quiet_path_steps). Relative slacks of 1e-9 cover the test's margin and roundings, and
+  /// the roundings of the drifts it predicts (under 2^20 of them); a NaN gives 0.
   template <class Wall>
   double quiet_steps(const Wall& wall, std::size_t i) const {
     using std::abs;
@@ -1039,11 +1041,59 @@ private:
     const T bound = std::min({x - domain.lo[0], domain.hi[0] - x, y - domain.lo[1],
                               domain.hi[1] - y, z - domain.lo[2], domain.hi[2] - z});
     constexpr double slack = 1e-9, most = double(1 << 20);
-    const double room = std::min(double(distance) - double(reach) * (1 + slack), double(bound)) -
-                        slack * (double(scale) + std::abs(double(distance)));
-    if (!(room > 0)) return 0;
+    const double margin = slack * (double(scale) + std::abs(double(distance)));
+    const double wall_room = double(distance) - double(reach) * (1 + slack) - margin;
+    const double domain_room = double(bound) - margin;
+    if (!(wall_room > 0) || !(domain_room > 0)) return 0;
     const double per_step = double(dt) * double(path) * (1 + slack);
-    return per_step > room / most ? std::floor(room / per_step) : most;
+    const Eigen::Vector3d step = (dt * Vector3(store_.velocity[i])).template cast<double>();
+    const auto [wall_path, domain_path] = quiet_path_steps(
+        wall, Eigen::Vector3d(double(x), double(y), double(z)), step,
+        double(reach) * (1 + slack) + margin, margin);
+    const double steps = std::min(std::max(wall_room / per_step, wall_path),
+                                  std::max(domain_room / per_step, domain_path));
+    return steps < most ? std::floor(steps) : most;
+  }
+
+  /// quiet_steps' straight-path bounds for a shot at p that moves by `step` at each drift: the
+  /// steps before it comes within `reach` of the wall (a Box: before it enters the box grown
+  /// by reach along every axis, which holds every point that near; infinite if it never does,
+  /// 0 if it is in that grown box now), and before it comes within `margin` of leaving the
+  /// domain. A Plane or a Rectangle: its plane, as list_near_wall tests them.
+  template <class Wall>
+  std::pair<double, double> quiet_path_steps(const Wall& wall, const Eigen::Vector3d& p,
+                                             const Eigen::Vector3d& step, double reach,
+                                             double margin) const {
+    constexpr double never = std::numeric_limits<double>::infinity();
+    double wall_steps = never;
+    if constexpr (std::is_same_v<Wall, Box<T>>) {
+      const Eigen::Vector3d lo = wall.min_corner().template cast<double>().array() - reach;
+      const Eigen::Vector3d hi = wall.max_corner().template cast<double>().array() + reach;
+      double enter = 0, leave = never;  // the steps s >= 0 at which the path is in every slab
+      for (int a = 0; a < 3; ++a) {
+        if (step[a] == 0) {
+          if (!(p[a] >= lo[a] && p[a] <= hi[a])) enter = never;  // never in this slab
+          continue;
+        }
+        const double s0 = (lo[a] - p[a]) / step[a], s1 = (hi[a] - p[a]) / step[a];
+        enter = std::max(enter, std::min(s0, s1));
+        leave = std::min(leave, std::max(s0, s1));
+      }
+      wall_steps = enter <= leave ? enter : never;
+    } else {
+      const auto [point, normal] = wall_frame(wall);
+      const Eigen::Vector3d n = normal.template cast<double>();
+      const double closing = -n.dot(step), gap = n.dot(p - point.template cast<double>()) - reach;
+      if (closing > 0) wall_steps = gap / closing;
+    }
+    const DomainBounds domain = domain_bounds();
+    double domain_steps = never;
+    for (int a = 0; a < 3; ++a) {
+      const double exit =
+          step[a] > 0 ? double(domain.hi[a]) - margin : double(domain.lo[a]) + margin;
+      if (step[a] != 0) domain_steps = std::min(domain_steps, (exit - p[a]) / step[a]);
+    }
+    return {wall_steps, domain_steps};
   }
 
   /// This step's shots near an analytic wall, ascending (target_contacts).
