@@ -1050,8 +1050,10 @@ private:
     const auto [wall_path, domain_path] = quiet_path_steps(
         wall, Eigen::Vector3d(double(x), double(y), double(z)), step,
         double(reach) * (1 + slack) + margin, margin);
-    const double steps = std::min(std::max(wall_room / per_step, wall_path),
-                                  std::max(domain_room / per_step, domain_path));
+    // (The path's steps lowered by the same relative slack: the drifts' roundings grow with
+    // the distance flown.)
+    const double steps = std::min(std::max(wall_room / per_step, wall_path * (1 - slack)),
+                                  std::max(domain_room / per_step, domain_path * (1 - slack)));
     return steps < most ? std::floor(steps) : most;
   }
 
