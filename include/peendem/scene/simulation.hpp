@@ -1018,24 +1018,27 @@ private:
   /// beyond that test's reach (to the nearest domain bound) over the most its step can cover
   /// along any path (dt (|vx| + |vy| + |vz|)); and the steps its straight path takes to come
   /// within that reach (to leave the domain): never for a shot flying away from the target
-  /// (quiet_path_steps). Relative slacks of 1e-9 cover the test's margin and roundings, and
-  /// the roundings of the drifts it predicts (under 2^20 of them); a NaN gives 0.
+  /// (steps_before_box, steps_in_domain). Relative slacks of 1e-9 cover the test's margin and
+  /// roundings, and the roundings of the drifts it predicts (under 2^20 of them); a NaN gives 0.
   template <class Wall>
   double quiet_steps(const Wall& wall, std::size_t i) const {
     using std::abs;
+    constexpr double never = std::numeric_limits<double>::infinity();
     const T dt = settings_.time_step;
     const T x = store_.position.x()[i], y = store_.position.y()[i], z = store_.position.z()[i];
     const T path = path_speed(store_, i);
     const T reach = store_.radius(i) + T(2) * dt * path;
+    const Eigen::Vector3d step = (dt * Vector3(store_.velocity[i])).template cast<double>();
     T distance, scale = abs(x) + abs(y) + abs(z) + reach;
+    double closing = never;  // a plane's: how much nearer each drift takes the shot
     if constexpr (std::is_same_v<Wall, Box<T>>) {
-      const Vector3 p(x, y, z);
-      distance = (p - p.cwiseMax(wall.min_corner()).cwiseMin(wall.max_corner())).norm();
+      distance = wall.gap(Vector3(x, y, z), T(0));
     } else {
       const auto [point, normal] = wall_frame(wall);
       const Vector3 d = Vector3(x, y, z) - point;
       distance = normal.dot(d);
       scale += d.cwiseAbs().sum();
+      closing = -normal.template cast<double>().dot(step);
     }
     const DomainBounds domain = domain_bounds();
     const T bound = std::min({x - domain.lo[0], domain.hi[0] - x, y - domain.lo[1],
@@ -1046,10 +1049,13 @@ private:
     const double domain_room = double(bound) - margin;
     if (!(wall_room > 0) || !(domain_room > 0)) return 0;
     const double per_step = double(dt) * double(path) * (1 + slack);
-    const Eigen::Vector3d step = (dt * Vector3(store_.velocity[i])).template cast<double>();
-    const auto [wall_path, domain_path] = quiet_path_steps(
-        wall, Eigen::Vector3d(double(x), double(y), double(z)), step,
-        double(reach) * (1 + slack) + margin, margin);
+    // Along the straight path: a Box's grown by the reach with its margin; a plane's room,
+    // closed at `closing` a drift (never if it does not close).
+    const Eigen::Vector3d p{double(x), double(y), double(z)};
+    double wall_path = closing > 0 ? wall_room / closing : never;
+    if constexpr (std::is_same_v<Wall, Box<T>>)
+      wall_path = steps_before_box(wall, p, step, double(reach) * (1 + slack) + margin);
+    const double domain_path = steps_in_domain(domain, p, step, margin);
     // (The path's steps lowered by the same relative slack: the drifts' roundings grow with
     // the distance flown.)
     const double steps = std::min(std::max(wall_room / per_step, wall_path * (1 - slack)),
@@ -1057,45 +1063,37 @@ private:
     return steps < most ? std::floor(steps) : most;
   }
 
-  /// quiet_steps' straight-path bounds for a shot at p that moves by `step` at each drift: the
-  /// steps before it comes within `reach` of the wall (a Box: before it enters the box grown
-  /// by reach along every axis, which holds every point that near; infinite if it never does,
-  /// 0 if it is in that grown box now), and before it comes within `margin` of leaving the
-  /// domain. A Plane or a Rectangle: its plane, as list_near_wall tests them.
-  template <class Wall>
-  std::pair<double, double> quiet_path_steps(const Wall& wall, const Eigen::Vector3d& p,
-                                             const Eigen::Vector3d& step, double reach,
-                                             double margin) const {
+  /// quiet_steps' straight path for a shot at p that moves by `step` at each drift: the steps
+  /// before it enters the box grown by `grow` along every axis (which holds every point that
+  /// near the box), infinite if it never does, 0 if it is in that grown box now.
+  static double steps_before_box(const Box<T>& box, const Eigen::Vector3d& p,
+                                 const Eigen::Vector3d& step, double grow) {
     constexpr double never = std::numeric_limits<double>::infinity();
-    double wall_steps = never;
-    if constexpr (std::is_same_v<Wall, Box<T>>) {
-      const Eigen::Vector3d lo = wall.min_corner().template cast<double>().array() - reach;
-      const Eigen::Vector3d hi = wall.max_corner().template cast<double>().array() + reach;
-      double enter = 0, leave = never;  // the steps s >= 0 at which the path is in every slab
-      for (int a = 0; a < 3; ++a) {
-        if (step[a] == 0) {
-          if (!(p[a] >= lo[a] && p[a] <= hi[a])) enter = never;  // never in this slab
-          continue;
-        }
-        const double s0 = (lo[a] - p[a]) / step[a], s1 = (hi[a] - p[a]) / step[a];
-        enter = std::max(enter, std::min(s0, s1));
-        leave = std::min(leave, std::max(s0, s1));
+    const Eigen::Vector3d lo = box.min_corner().template cast<double>().array() - grow;
+    const Eigen::Vector3d hi = box.max_corner().template cast<double>().array() + grow;
+    double enter = 0, leave = never;  // the steps s >= 0 at which the path is in every slab
+    for (int a = 0; a < 3; ++a) {
+      if (step[a] == 0) {
+        if (!(p[a] >= lo[a] && p[a] <= hi[a])) enter = never;  // never in this slab
+        continue;
       }
-      wall_steps = enter <= leave ? enter : never;
-    } else {
-      const auto [point, normal] = wall_frame(wall);
-      const Eigen::Vector3d n = normal.template cast<double>();
-      const double closing = -n.dot(step), gap = n.dot(p - point.template cast<double>()) - reach;
-      if (closing > 0) wall_steps = gap / closing;
+      const double s0 = (lo[a] - p[a]) / step[a], s1 = (hi[a] - p[a]) / step[a];
+      enter = std::max(enter, std::min(s0, s1));
+      leave = std::min(leave, std::max(s0, s1));
     }
-    const DomainBounds domain = domain_bounds();
-    double domain_steps = never;
+    return enter <= leave ? enter : never;
+  }
+  /// The steps before that path comes within `margin` of leaving the domain (DomainBounds).
+  template <class Bounds>
+  static double steps_in_domain(const Bounds& domain, const Eigen::Vector3d& p,
+                                const Eigen::Vector3d& step, double margin) {
+    double steps = std::numeric_limits<double>::infinity();
     for (int a = 0; a < 3; ++a) {
       const double exit =
           step[a] > 0 ? double(domain.hi[a]) - margin : double(domain.lo[a]) + margin;
-      if (step[a] != 0) domain_steps = std::min(domain_steps, (exit - p[a]) / step[a]);
+      if (step[a] != 0) steps = std::min(steps, (exit - p[a]) / step[a]);
     }
-    return {wall_steps, domain_steps};
+    return steps;
   }
 
   /// This step's shots near an analytic wall, ascending (target_contacts).

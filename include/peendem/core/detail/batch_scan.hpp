@@ -8,6 +8,16 @@
 
 namespace peendem::detail {
 
+/// keep(q + k, near lane k) for the first `lanes` lanes of a batch's mask, unless none is near.
+template <class T, class Index, class Mask, class Keep>
+inline void keep_lanes(Index q, const Mask& near, std::size_t lanes, const Keep& keep) {
+  using B = xsimd::batch<T>;
+  if (!xsimd::any(near)) return;
+  alignas(64) T flag[B::size];
+  xsimd::select(near, B(T(1)), B(T(0))).store_aligned(flag);
+  for (std::size_t k = 0; k < lanes; ++k) keep(q + Index(k), flag[k] != T(0));
+}
+
 /// Calls keep(q, near) for every q in [begin, end), in order. near is
 /// `test.template operator()<S>(q)`: over whole batches with S = xsimd::batch<T> (then one keep
 /// per lane), for the tail with S = T. A batch none of whose lanes is near is skipped without a
@@ -17,13 +27,8 @@ template <class T, class Index, class Test, class Keep>
 inline void scan_in_batches(Index begin, Index end, const Test& test, const Keep& keep) {
   using B = xsimd::batch<T>;
   Index q = begin;
-  for (; q + Index(B::size) <= end; q += Index(B::size)) {
-    const auto near = test.template operator()<B>(q);
-    if (!xsimd::any(near)) continue;
-    alignas(64) T flag[B::size];
-    xsimd::select(near, B(T(1)), B(T(0))).store_aligned(flag);
-    for (std::size_t k = 0; k < B::size; ++k) keep(q + Index(k), flag[k] != T(0));
-  }
+  for (; q + Index(B::size) <= end; q += Index(B::size))
+    keep_lanes<T>(q, test.template operator()<B>(q), B::size, keep);
   for (; q < end; ++q) keep(q, test.template operator()<T>(q));
 }
 
@@ -47,12 +52,11 @@ inline void scan_in_padded_batches(Index begin, Index end, const Test& test, con
   for (Index q = begin; q < end; q += Index(B::size)) {
     auto near = test.template operator()<B>(q);
     const std::size_t left = std::size_t(end - q);
-    if (left < B::size) near = near & (lane_offsets<T>() < B(T(left)));
-    if (!xsimd::any(near)) continue;
-    alignas(64) T flag[B::size];
-    xsimd::select(near, B(T(1)), B(T(0))).store_aligned(flag);
-    const std::size_t lanes = left < B::size ? left : B::size;
-    for (std::size_t k = 0; k < lanes; ++k) keep(q + Index(k), flag[k] != T(0));
+    if (left >= B::size) {
+      keep_lanes<T>(q, near, B::size, keep);
+      continue;
+    }
+    keep_lanes<T>(q, near & (lane_offsets<T>() < B(T(left))), left, keep);
   }
 }
 
