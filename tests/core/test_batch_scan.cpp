@@ -36,6 +36,13 @@ Kept scan(const std::vector<double>& value, std::size_t begin, std::size_t end, 
   return k;
 }
 
+/// 0, 1, ..., lanes - 1 as a batch.
+xsimd::batch<double> lane_offsets() {
+  alignas(64) double lane[lanes];
+  for (std::size_t k = 0; k < lanes; ++k) lane[k] = double(k);
+  return xsimd::batch<double>::load_aligned(lane);
+}
+
 std::vector<std::size_t> plain(const std::vector<double>& value, std::size_t begin,
                                std::size_t end, double below) {
   std::vector<std::size_t> near;
@@ -62,6 +69,11 @@ TEST_CASE("batch scans keep exactly the near candidates of [begin, end), ascendi
         const Kept padded = scan<true>(value, begin, end, below);
         REQUIRE(unpadded.near == expected);
         REQUIRE(padded.near == expected);
+        // A batch offers its near lanes only; the unpadded scan's scalar tail offers each.
+        REQUIRE(padded.called == expected);
+        const std::size_t tail = begin + (end - begin) / lanes * lanes;
+        for (const std::size_t q : unpadded.called)
+          if (q < tail) REQUIRE(value[q] < below);
         for (const Kept* k : {&unpadded, &padded})
           for (std::size_t i = 0; i < k->called.size(); ++i) {
             REQUIRE(k->called[i] >= begin);
@@ -97,7 +109,7 @@ TEST_CASE("fill_in_batches writes each of the n values once, nothing past them")
     std::vector<double> out(n + 1, -1.0);
     peendem::detail::fill_in_batches(out.data(), n, [&]<class S>(std::size_t q) {
       if constexpr (std::is_same_v<S, double>) return double(q);
-      else return S(double(q)) + peendem::detail::lane_offsets<double>();  // q, q + 1, ...
+      else return S(double(q)) + lane_offsets();  // q, q + 1, ...
     });
     for (std::size_t q = 0; q < n; ++q) REQUIRE(out[q] == double(q));
     CHECK(out[n] == -1.0);

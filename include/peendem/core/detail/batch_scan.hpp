@@ -3,26 +3,43 @@
 // multi-rate close-pair search in scene/simulation.hpp).
 #pragma once
 
+#include <algorithm>
+#include <bit>
 #include <cstddef>
+#include <cstdint>
 #include <xsimd/xsimd.hpp>
 
 namespace peendem::detail {
 
-/// keep(q + k, near lane k) for the first `lanes` lanes of a batch's mask, unless none is near.
-template <class T, class Index, class Mask, class Keep>
-inline void keep_lanes(Index q, const Mask& near, std::size_t lanes, const Keep& keep) {
-  using B = xsimd::batch<T>;
-  if (!xsimd::any(near)) return;
-  alignas(64) T flag[B::size];
-  xsimd::select(near, B(T(1)), B(T(0))).store_aligned(flag);
-  for (std::size_t k = 0; k < lanes; ++k) keep(q + Index(k), flag[k] != T(0));
+/// The lanes of a batch's mask as bits, lane k at bit k: the mask register itself where it is
+/// one (AVX-512: 8 to 64 bits), else from the lanes stored as bools (a vector register).
+template <class Mask>
+inline std::uint64_t lane_bits(const Mask& near) noexcept {
+  if constexpr (sizeof(near.data) <= sizeof(std::uint64_t)) {  // a mask register's bits
+    return std::uint64_t(near.data);
+  } else {
+    alignas(64) bool flag[Mask::size];
+    near.store_aligned(flag);
+    std::uint64_t bits = 0;
+    for (std::size_t k = 0; k < Mask::size; ++k) bits |= std::uint64_t(flag[k]) << k;
+    return bits;
+  }
 }
 
-/// Calls keep(q, near) for every q in [begin, end), in order. near is
-/// `test.template operator()<S>(q)`: over whole batches with S = xsimd::batch<T> (then one keep
-/// per lane), for the tail with S = T. A batch none of whose lanes is near is skipped without a
-/// keep (most are); keep is meant to write its candidate unconditionally and advance its count
-/// by `near`, so a batch with one near lane costs no branch per lane.
+/// keep(q + k, true) for each near lane k among the first `lanes` of a batch's mask, k
+/// ascending: one call per near lane, none for a batch with none (most are).
+template <class T, class Index, class Mask, class Keep>
+inline void keep_lanes(Index q, const Mask& near, std::size_t lanes, const Keep& keep) {
+  std::uint64_t bits = lane_bits(near);
+  if (lanes < 64) bits &= (std::uint64_t(1) << lanes) - 1;
+  for (; bits != 0; bits &= bits - 1) keep(q + Index(std::countr_zero(bits)), true);
+}
+
+/// Calls keep(q, near) for the candidates q in [begin, end), in order. near is
+/// `test.template operator()<S>(q)`: over whole batches with S = xsimd::batch<T> (then one
+/// keep(q, true) per near lane only), for the tail with S = T (one keep per candidate, near or
+/// not). keep is meant to write its candidate unconditionally and advance its count by `near`,
+/// so the tail costs no branch per candidate.
 template <class T, class Index, class Test, class Keep>
 inline void scan_in_batches(Index begin, Index end, const Test& test, const Keep& keep) {
   using B = xsimd::batch<T>;
@@ -32,31 +49,16 @@ inline void scan_in_batches(Index begin, Index end, const Test& test, const Keep
   for (; q < end; ++q) keep(q, test.template operator()<T>(q));
 }
 
-/// Lanes of a batch of T ahead of its first one: 0, 1, ..., size - 1.
-template <class T>
-inline xsimd::batch<T> lane_offsets() noexcept {
-  using B = xsimd::batch<T>;
-  alignas(64) T lane[B::size];
-  for (std::size_t k = 0; k < B::size; ++k) lane[k] = T(k);
-  return B::load_aligned(lane);
-}
-
 /// As scan_in_batches, for a test whose arrays can be read up to a whole batch past `end`
 /// (padded): the last, partial batch is tested as a batch too, its lanes from `end` on masked
-/// off, instead of one candidate at a time. keep(q, near) is called for q < end only, every q
-/// of a batch with a near lane; a batch's lanes and the tail's scalars are the same formula
-/// (equal to the last bit only where the compiler fuses both alike).
+/// off, instead of one candidate at a time. keep(q, true) is called for the near q < end only,
+/// ascending.
 template <class T, class Index, class Test, class Keep>
 inline void scan_in_padded_batches(Index begin, Index end, const Test& test, const Keep& keep) {
   using B = xsimd::batch<T>;
   for (Index q = begin; q < end; q += Index(B::size)) {
-    auto near = test.template operator()<B>(q);
     const std::size_t left = std::size_t(end - q);
-    if (left >= B::size) {
-      keep_lanes<T>(q, near, B::size, keep);
-      continue;
-    }
-    keep_lanes<T>(q, near & (lane_offsets<T>() < B(T(left))), left, keep);
+    keep_lanes<T>(q, test.template operator()<B>(q), std::min(left, B::size), keep);
   }
 }
 
