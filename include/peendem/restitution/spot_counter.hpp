@@ -7,20 +7,32 @@
 // that the true region depends on speed, angle and shot size. The points live in a hash grid
 // of cell size r, so a query reads the 3 x 3 cells around its own: O(1) amortised while the
 // number of impacts per cell stays bounded (the count itself is O(impacts within ~r)).
+// A cell keeps its points' two coordinates in two arrays, read in xsimd batches by the count.
 // Cell indices are wrapped to 32 bits per axis: far-apart cells may share a bucket, which
 // costs time but never correctness, since every candidate's distance is checked.
 #pragma once
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <bit>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <string>
 #include <unordered_map>
 #include <vector>
+#include <xsimd/xsimd.hpp>
 
+#include "peendem/core/detail/batch_scan.hpp"
 #include "peendem/core/error.hpp"
+
+// The count's squares round before their sum in every translation unit and lane: GCC would
+// otherwise fuse a multiply and an add (-ffp-contract=fast) differently in the batches and the
+// tail, and an impact exactly at the radius could count in one and not the other.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC push_options
+#pragma GCC optimize("fp-contract=off")
+#endif
 
 namespace peendem {
 
@@ -72,23 +84,21 @@ public:
   /// Number of recorded impacts within the influence radius of `point`.
   [[nodiscard]] std::size_t count(const Vector2& point) const {
     const Cell c = cell_of(point);
-    const T r2 = radius_ * radius_;
     std::size_t n = 0;
     for (std::int64_t dx = -1; dx <= 1; ++dx)
       for (std::int64_t dy = -1; dy <= 1; ++dy) {
         const auto bucket = cells_.find(key(c.x + dx, c.y + dy));
-        if (bucket == cells_.end()) continue;
-        for (const Vector2& q : bucket->second) n += (q - point).squaredNorm() <= r2;
+        if (bucket != cells_.end()) n += bucket->second.count_within(point, radius_ * radius_);
       }
     return n;
   }
-
   void record(const Vector2& point) {
     const Cell c = cell_of(point);
-    cells_[key(c.x, c.y)].push_back(point);
+    Bucket& b = cells_[key(c.x, c.y)];
+    b.u.push_back(point[0]);
+    b.v.push_back(point[1]);
     ++size_;
   }
-
   /// The count before this impact (0 for a first hit), then records it.
   std::size_t count_and_record(const Vector2& point) {
     const std::size_t n = count(point);
@@ -106,6 +116,33 @@ public:
 private:
   struct Cell {
     std::int64_t x, y;
+  };
+  /// The impacts of one cell, their coordinates in two arrays.
+  struct Bucket {
+    std::vector<T> u, v;
+    /// How many lie within r2's square root of p: |q - p|^2 <= r2 with the squares rounded
+    /// before their sum (no fused multiply-add: the region's pragma), in xsimd batches.
+    std::size_t count_within(const Vector2& p, T r2) const noexcept {
+      using B = xsimd::batch<T>;
+      const std::size_t n = u.size();
+      const T pu = p[0], pv = p[1];
+      std::size_t count = 0, k = 0;
+      for (; k + B::size <= n; k += B::size) {
+        const B du = B::load_unaligned(u.data() + k) - B(pu);
+        const B dv = B::load_unaligned(v.data() + k) - B(pv);
+        count += std::size_t(std::popcount(detail::lane_bits(du * du + dv * dv <= B(r2))));
+      }
+      for (; k < n; ++k) {
+        const T du = u[k] - pu, dv = v[k] - pv;
+        count += du * du + dv * dv <= r2;
+      }
+      return count;
+    }
+    template <class Archive>
+    void checkpoint(Archive& a) {
+      a(u);
+      a(v);
+    }
   };
   struct KeyHash {
     std::size_t operator()(std::uint64_t k) const noexcept {  // splitmix64 finaliser
@@ -145,8 +182,12 @@ public:
 
 private:
   T radius_;
-  std::unordered_map<std::uint64_t, std::vector<Vector2>, KeyHash> cells_;
+  std::unordered_map<std::uint64_t, Bucket, KeyHash> cells_;
   std::size_t size_ = 0;
 };
 
 }  // namespace peendem
+
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC pop_options
+#endif
