@@ -4,7 +4,8 @@
 // and a `shot_peening --json` line come from the same code path. SI units.
 //
 // Coverage is measured on the nozzle's footprint on the top face (the ellipse's bounding
-// rectangle, clipped to the face), dents of the Hertz contact radius at each impact's peak force.
+// rectangle, clipped to the face), dents of the Hertz contact radius at each impact's peak force,
+// when the run reports it (shot_peening --out, the studies); the impact log is kept for --plots.
 #pragma once
 
 #include <algorithm>
@@ -103,17 +104,44 @@ private:
   std::optional<peendem::ImpactCsvStream<double>> stream_;
 };
 
+/// An impact observer kept only when a run reports what it measures (the coverage with --out
+/// or in a study, the impact log with --plots); absent, it costs one test an impact.
+template <class Observer>
+class WhenAsked {
+public:
+  WhenAsked() = default;
+  explicit WhenAsked(Observer o) : o_(std::move(o)) {}
+  void on_target_impact(const peendem::TargetImpact<double>& impact) {
+    if (o_) o_->on_target_impact(impact);
+  }
+  [[nodiscard]] const Observer* get() const noexcept { return o_ ? &*o_ : nullptr; }
+
+private:
+  std::optional<Observer> o_;
+};
+template <class Observer>
+WhenAsked<Observer> when_asked(bool asked, auto&& make) {
+  return asked ? WhenAsked<Observer>(make()) : WhenAsked<Observer>{};
+}
+
 /// Runs the scene with the given restitution model and pair source. `plots` keeps what the
-/// plots need; `progress` shows the terminal progress line (only when stderr is a terminal).
+/// plots need, `coverage` measures the coverage (both are left out otherwise: the JSON
+/// summary does not report them); `progress` shows the terminal progress line (only when
+/// stderr is a terminal).
 template <class Restitution, class Pairs>
 SceneResults run_scene(const Config& c, const Scene& scene, Restitution restitution, Pairs pairs,
-                       bool plots, bool progress = true) {
+                       bool plots, bool progress = true, bool coverage = true) {
   using namespace peendem;
+  using Coverage = WhenAsked<CoverageHistory<double>>;
+  using Log = WhenAsked<ImpactLog<double>>;
   Simulation sim(scene.settings, HertzMindlinExact{}, std::move(restitution), std::move(pairs),
-                 CircularNozzle<double>(scene.nozzle), ImpactLog<double>{}, CollisionCounter{},
-                 EnergyDissipation<double>{}, ImpactSpeedStatistics<double>(c.velocity),
-                 ImpactSpeedWindows<double>(c.velocity),
-                 CoverageHistory<double>(footprint_map(c), shot_target_pair(scene)),
+                 CircularNozzle<double>(scene.nozzle),
+                 when_asked<ImpactLog<double>>(plots, [] { return ImpactLog<double>{}; }),
+                 CollisionCounter{}, EnergyDissipation<double>{},
+                 ImpactSpeedStatistics<double>(c.velocity), ImpactSpeedWindows<double>(c.velocity),
+                 when_asked<CoverageHistory<double>>(coverage || plots, [&] {
+                   return CoverageHistory<double>(footprint_map(c), shot_target_pair(scene));
+                 }),
                  OutImpactStream(c.out), DefaultStabilityGuard<double>{});
   TerminalProgress terminal(c.shots, [](const auto& s) {
     return s.template observer<CollisionCounter>().shot_target;
@@ -130,7 +158,7 @@ SceneResults run_scene(const Config& c, const Scene& scene, Restitution restitut
   const auto& counts = sim.template observer<CollisionCounter>();
   const auto& energy = sim.template observer<EnergyDissipation<double>>();
   const auto& speeds = sim.template observer<ImpactSpeedStatistics<double>>();
-  const auto& coverage = sim.template observer<CoverageHistory<double>>();
+  const CoverageHistory<double>* measured = sim.template observer<Coverage>().get();
   r.shots_emitted = sim.shots_emitted();
   r.shot_target = counts.shot_target;
   r.shot_shot = counts.shot_shot;
@@ -145,31 +173,33 @@ SceneResults run_scene(const Config& c, const Scene& scene, Restitution restitut
   r.simulated_seconds = sim.time();
   r.particle_steps = sim.particle_steps();
   r.steps = sim.steps();
-  r.final_coverage = coverage.map().covered_fraction();
-  r.coverage_rows = coverage.rows();
-  if (!c.out.empty()) {
-    std::ostringstream cov, map;
-    coverage.write_csv(cov);
-    coverage.map().write_map_csv(map);
-    r.coverage_csv = cov.str(), r.coverage_map_csv = map.str();
+  if (measured) {
+    r.final_coverage = measured->map().covered_fraction();
+    r.coverage_rows = measured->rows();
+    if (!c.out.empty()) {
+      std::ostringstream cov, map;
+      measured->write_csv(cov);
+      measured->map().write_map_csv(map);
+      r.coverage_csv = cov.str(), r.coverage_map_csv = map.str();
+    }
   }
   if (plots) {
     std::size_t k = 1;
-    r.coverage_plot_matrix = pooled_matrix(coverage.map(), k);
+    r.coverage_plot_matrix = pooled_matrix(measured->map(), k);
     const Footprint f = footprint(c);
     r.plot_u_min = -f.along, r.plot_v_min = -f.across, r.plot_pixel = double(k) * f.cell;
-  }
-  if (plots)
-    for (const auto& m : sim.template observer<ImpactLog<double>>().records())
+    for (const auto& m : sim.template observer<Log>().get()->records())
       r.impact_speeds.push_back(m.impact_speed);
+  }
   return r;
 }
 
 /// Runs the scene with the restitution model and pair source the config names.
 inline SceneResults run_configured_scene(const Config& c, const Scene& scene, bool plots,
-                                         bool progress = true) {
+                                         bool progress = true, bool coverage = true) {
   return with_scene_policies(c, scene, [&](auto restitution, auto pairs) {
-    return run_scene(c, scene, std::move(restitution), std::move(pairs), plots, progress);
+    return run_scene(c, scene, std::move(restitution), std::move(pairs), plots, progress,
+                     coverage);
   });
 }
 

@@ -70,6 +70,10 @@ if(PEENDEM_BUILD_TESTS)
   add_test(NAME examples.shot_peening_plots
            COMMAND ${CMAKE_COMMAND} -DPROGRAM=$<TARGET_FILE:shot_peening>
                    -DOUT=${CMAKE_CURRENT_BINARY_DIR}/plots -P ${CMAKE_CURRENT_SOURCE_DIR}/plots_test.cmake)
+  add_test(NAME examples.shot_peening_same_summary_with_out
+           COMMAND ${CMAKE_COMMAND} -DPROGRAM=$<TARGET_FILE:shot_peening>
+                   -DOUT=${CMAKE_CURRENT_BINARY_DIR}/same_summary
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/same_summary_test.cmake)
   add_test(NAME examples.shot_peening_plots_need_out COMMAND shot_peening --shots 5 --plots)
   set_tests_properties(examples.shot_peening_plots_need_out PROPERTIES
     PASS_REGULAR_EXPRESSION "plots: needs an output directory")

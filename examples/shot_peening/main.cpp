@@ -134,7 +134,8 @@ int run(int argc, char** argv) {
   const Config c = scene_flags.resolve();
   if (plots && c.out.empty()) throw config_error("plots: needs an output directory (--out DIR)");
   const Scene scene = build_scene(c);
-  const Results r = run_configured_scene(c, scene, plots);
+  // The coverage is measured for --out only (the summary does not report it).
+  const Results r = run_configured_scene(c, scene, plots, true, !c.out.empty());
 
   const nlohmann::json j = summary_json(c, scene, r);
   if (!c.out.empty()) {
