@@ -91,3 +91,29 @@ TEST_CASE("float storage") {
   s.add(p);
   CHECK(s.radius(0) == 1e-3f);
 }
+
+TEST_CASE("total kinetic energy: every particle's translation and spin, for any count") {
+  // Against the closed form 1/2 m v^2 + 1/2 (2/5 m r^2) w^2 of each particle, for counts that
+  // fill no batch, whole batches, and batches with a tail (and after a removal).
+  const std::size_t lanes = xsimd::batch<double>::size;
+  for (std::size_t n = 0; n <= 3 * lanes + 1; ++n) {
+    CAPTURE(n);
+    Store s;
+    double expected = 0;
+    for (std::size_t k = 0; k < n; ++k) {
+      const auto p = particle(double(k));
+      s.add(p);
+      const double inertia = 0.4 * p.mass * p.radius * p.radius;
+      expected += 0.5 * p.mass * p.velocity.squaredNorm() +
+                  0.5 * inertia * p.angular_velocity.squaredNorm();
+    }
+    CHECK(s.kinetic_energy() == doctest::Approx(expected).epsilon(1e-14));
+    if (n == 0) {
+      CHECK(s.kinetic_energy() == 0.0);
+      continue;
+    }
+    const double first = s.kinetic_energy(0);
+    s.remove_at(0);
+    CHECK(s.kinetic_energy() == doctest::Approx(expected - first).epsilon(1e-14));
+  }
+}

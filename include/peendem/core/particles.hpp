@@ -228,6 +228,27 @@ public:
     return T(0.5) * mass(i) * velocity[i].squaredNorm() +
            T(0.5) * angular_velocity[i].squaredNorm() / inverse_inertia(i);
   }
+  /// All particles' kinetic energy (J): kinetic_energy(i) summed in xsimd batches (one
+  /// partial sum a lane, added up at the end), then the tail. A sum of the same terms as the
+  /// per-particle loop's, in another order (so not to the last bit).
+  [[nodiscard]] T kinetic_energy() const noexcept {
+    using B = xsimd::batch<T>;
+    const std::size_t n = size();
+    const T *vx = velocity.x(), *vy = velocity.y(), *vz = velocity.z();
+    const T *wx = angular_velocity.x(), *wy = angular_velocity.y(), *wz = angular_velocity.z();
+    const T *m = mass_.data(), *inverse = inverse_inertia_.data();
+    B lanes(T(0));
+    std::size_t i = 0;
+    for (; i + B::size <= n; i += B::size) {
+      const auto load = [i](const T* a) { return B::load_unaligned(a + i); };
+      const B v2 = load(vx) * load(vx) + load(vy) * load(vy) + load(vz) * load(vz);
+      const B w2 = load(wx) * load(wx) + load(wy) * load(wy) + load(wz) * load(wz);
+      lanes += B(T(0.5)) * load(m) * v2 + B(T(0.5)) * w2 / load(inverse);
+    }
+    T sum = xsimd::hadd(lanes);
+    for (; i < n; ++i) sum += kinetic_energy(i);
+    return sum;
+  }
   /// The id the next added particle receives (checkpointing restores it).
   [[nodiscard]] id_type next_id() const noexcept { return next_id_; }
 

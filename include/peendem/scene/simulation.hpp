@@ -486,10 +486,7 @@ public:
 
   /// Translational plus rotational kinetic energy of all shots (J).
   [[nodiscard]] T kinetic_energy() const noexcept {
-    T sum = T(0);
-    for (std::size_t i = 0; i < store_.size(); ++i) sum += store_.kinetic_energy(i);
-    for (std::size_t i = 0; i < ballistic_.size(); ++i) sum += ballistic_.kinetic_energy(i);
-    return sum;
+    return store_.kinetic_energy() + ballistic_.kinetic_energy();
   }
 
 private:
