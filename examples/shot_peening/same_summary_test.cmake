@@ -4,7 +4,8 @@
 set(args --shots 300 --json)
 execute_process(COMMAND ${PROGRAM} ${args} RESULT_VARIABLE rc_plain OUTPUT_VARIABLE plain)
 file(REMOVE_RECURSE ${OUT})
-execute_process(COMMAND ${PROGRAM} ${args} --out ${OUT} RESULT_VARIABLE rc_out OUTPUT_VARIABLE with_out)
+execute_process(COMMAND ${PROGRAM} ${args} --out ${OUT}
+                RESULT_VARIABLE rc_out OUTPUT_VARIABLE with_out)
 if(NOT rc_plain EQUAL 0 OR NOT rc_out EQUAL 0)
   message(FATAL_ERROR "exit codes ${rc_plain} and ${rc_out}, expected 0")
 endif()
