@@ -26,14 +26,6 @@
 #include "peendem/core/detail/batch_scan.hpp"
 #include "peendem/core/error.hpp"
 
-// The count's squares round before their sum in every translation unit and lane: GCC would
-// otherwise fuse a multiply and an add (-ffp-contract=fast) differently in the batches and the
-// tail, and an impact exactly at the radius could count in one and not the other.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC push_options
-#pragma GCC optimize("fp-contract=off")
-#endif
-
 namespace peendem {
 
 /// Orthonormal 2-D coordinates in a plane: x along in_plane_x (projected into the plane),
@@ -70,6 +62,15 @@ public:
 private:
   Vector3 origin_, x_axis_, y_axis_;
 };
+
+// SpotCounter's squares round before their sum in every translation unit and lane: GCC would
+// otherwise fuse a multiply and an add (-ffp-contract=fast) differently in the batches and the
+// tail, and an impact exactly at the radius could count in one and not the other. (The plane
+// coordinates above keep the compiler's rule.)
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC push_options
+#pragma GCC optimize("fp-contract=off")
+#endif
 
 template <class T = double>
 class SpotCounter {
@@ -134,7 +135,8 @@ private:
       }
       for (; k < n; ++k) {
         const T du = u[k] - pu, dv = v[k] - pv;
-        count += du * du + dv * dv <= r2;
+        const T du2 = du * du, dv2 = dv * dv;  // two statements: Clang fuses within one only
+        count += du2 + dv2 <= r2;
       }
       return count;
     }
@@ -186,8 +188,8 @@ private:
   std::size_t size_ = 0;
 };
 
-}  // namespace peendem
-
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC pop_options
 #endif
+
+}  // namespace peendem

@@ -1,6 +1,6 @@
 // peendem/core/detail/batch_scan.hpp: a scan over a run of candidates in xsimd batches, for the
 // pair searches that test one particle against many (spatial/cell_list.hpp's sweep, the
-// multi-rate close-pair search in scene/simulation.hpp).
+// multi-rate close-pair search in scene/simulation.hpp), and a batch mask's lanes as bits.
 #pragma once
 
 #include <algorithm>
