@@ -19,7 +19,6 @@ if(coverage_count LESS 100)  # a header and one line an impact
 endif()
 foreach(v plain with_out)
   string(REGEX REPLACE "\"wall_seconds\":[^,}]*" "" ${v} "${${v}}")
-  string(REGEX REPLACE "\"out\":\"[^\"]*\"" "" ${v} "${${v}}")
 endforeach()
 if(NOT plain STREQUAL with_out)
   message(FATAL_ERROR "summaries differ:\n${plain}\n${with_out}")

@@ -85,11 +85,12 @@ public:
   /// Number of recorded impacts within the influence radius of `point`.
   [[nodiscard]] std::size_t count(const Vector2& point) const {
     const Cell c = cell_of(point);
+    const T r2 = radius_ * radius_;
     std::size_t n = 0;
     for (std::int64_t dx = -1; dx <= 1; ++dx)
       for (std::int64_t dy = -1; dy <= 1; ++dy) {
         const auto bucket = cells_.find(key(c.x + dx, c.y + dy));
-        if (bucket != cells_.end()) n += bucket->second.count_within(point, radius_ * radius_);
+        if (bucket != cells_.end()) n += bucket->second.count_within(point, r2);
       }
     return n;
   }

@@ -28,7 +28,7 @@ inline std::uint64_t lane_bits(const Mask& near) noexcept {
 
 /// keep(q + k, true) for each near lane k among the first `lanes` of a batch's mask, k
 /// ascending: one call per near lane, none for a batch with none (most are).
-template <class T, class Index, class Mask, class Keep>
+template <class Index, class Mask, class Keep>
 inline void keep_lanes(Index q, const Mask& near, std::size_t lanes, const Keep& keep) {
   std::uint64_t bits = lane_bits(near);
   if (lanes < 64) bits &= (std::uint64_t(1) << lanes) - 1;
@@ -45,7 +45,7 @@ inline void scan_in_batches(Index begin, Index end, const Test& test, const Keep
   using B = xsimd::batch<T>;
   Index q = begin;
   for (; q + Index(B::size) <= end; q += Index(B::size))
-    keep_lanes<T>(q, test.template operator()<B>(q), B::size, keep);
+    keep_lanes(q, test.template operator()<B>(q), B::size, keep);
   for (; q < end; ++q) keep(q, test.template operator()<T>(q));
 }
 
@@ -58,7 +58,7 @@ inline void scan_in_padded_batches(Index begin, Index end, const Test& test, con
   using B = xsimd::batch<T>;
   for (Index q = begin; q < end; q += Index(B::size)) {
     const std::size_t left = std::size_t(end - q);
-    keep_lanes<T>(q, test.template operator()<B>(q), std::min(left, B::size), keep);
+    keep_lanes(q, test.template operator()<B>(q), std::min(left, B::size), keep);
   }
 }
 
