@@ -18,6 +18,7 @@
 #include <map>
 #include <utility>
 #include <memory>
+#include <numbers>
 #include <numeric>
 #include <random>
 #include <vector>
@@ -29,6 +30,7 @@
 #include "peendem/contact/dispatch.hpp"
 #endif
 #include "peendem/core/material.hpp"
+#include "peendem/integrate/binary_impact.hpp"
 
 using namespace peendem;
 
@@ -516,6 +518,48 @@ BENCHMARK_TEMPLATE(BM_hertz_tsuji_third_scalar, double)->Arg(10000)->Arg(100000)
 BENCHMARK_TEMPLATE(BM_hertz_tsuji_third_simd, double)->Arg(10000)->Arg(100000);
 BENCHMARK_TEMPLATE(BM_hertz_mindlin_third_scalar, double)->Arg(10000)->Arg(100000);
 BENCHMARK_TEMPLATE(BM_hertz_mindlin_third_simd, double)->Arg(10000)->Arg(100000);
+
+// ---------------------------------------------------------------------------------------------
+// A resolved shot-target contact (integrate/binary_impact.hpp), as the shot-peening scene
+// integrates each one: the paper's shot (0.58 mm steel) on a steel wall, CoR 0.4, friction 0.3,
+// 64 steps per elastic contact duration, the state sampled at every step of the scene's dt
+// (20 % of Rayleigh's). Impacts at 100 m/s, the angle of attack cycling over 30-90 degrees
+// (one impact after another: the steps of one impact depend on each other, a latency chain).
+// Counters: time_per_impact and time_per_step (steps of the contact and sampled copies).
+void BM_resolved_wall_impact(benchmark::State& state) {
+  const HertzMindlinExact law{};
+  const auto steel = Material<double>::steel();
+  const double radius = 0.29e-3, dt = 6.269116540417137e-08;  // scene.md: 20 % of Rayleigh
+  ImpactSetup<double> setup;
+  setup.shot = Body<double>::solid_sphere(radius, steel.density());
+  setup.shot.position = {0, 0, radius};
+  setup.pair = sphere_wall(steel, radius, setup.shot.mass, steel);
+  setup.normal_restitution = setup.tangential_restitution = 0.4;
+  setup.friction = 0.3;
+  std::vector<Body<double>> samples;
+  samples.reserve(64);
+  const auto keep = [&](const Body<double>& b, const std::optional<Body<double>>&) {
+    samples.push_back(b);
+  };
+  // The restitution map is built on first use, outside the timing.
+  setup.shot.velocity = {0, 0, -100};
+  simulate_impact(law, setup, ResolvedContact{64});
+  double impacts = 0, steps = 0;
+  const auto t0 = clock_type::now();
+  for (auto _ : state) {
+    const double angle = (30 + 60 * std::fmod(impacts * 0.618034, 1.0)) * std::numbers::pi / 180;
+    setup.shot.velocity = {100 * std::cos(angle), 0, -100 * std::sin(angle)};
+    samples.clear();
+    const auto r = simulate_impact(law, setup, ResolvedContact{64}, 0.5 * dt, dt, keep);
+    benchmark::DoNotOptimize(r.rebound_velocity.data());
+    impacts += 1, steps += double(r.steps_in_contact + long(samples.size()));
+  }
+  const double seconds = std::chrono::duration<double>(clock_type::now() - t0).count();
+  state.counters["time_per_impact"] = seconds / impacts;
+  state.counters["time_per_step"] = seconds / steps;
+  state.counters["steps_per_impact"] = steps / impacts;
+}
+BENCHMARK(BM_resolved_wall_impact)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 

@@ -332,3 +332,31 @@ TEST_CASE("samples between contact steps lie on the Hertz trajectory and leave t
     }
   }
 }
+
+TEST_CASE("gravity during a contact: the bodies gain g t, and a frictionless wall adds no more") {
+  // Kick-drift-kick integrates a uniform acceleration exactly: with g in the wall's plane and no
+  // friction, the tangential motion is g's alone (v = g t, x = g t^2 / 2 after the touch) and
+  // the normal rebound is the one without gravity. Between two spheres g moves both alike and
+  // leaves the relative motion (and the CoR) as it is.
+  const double v = 60, e = 0.4;
+  const Vec g(3000, -2000, 0);  // m/s^2, large enough to show above the rounding
+  for (const auto& c : {paper_shot_on_plane(), paper_shot_pair()}) {
+    const bool pair = c.other.has_value();
+    CAPTURE(pair);
+    auto setup = impact_at_touch(c.shot, c.other, c.pair, v, 90, e, 1, 0);
+    const auto without = simulate_impact(HertzExact{}, setup, ResolvedContact{64});
+    setup.gravity = g;
+    const auto with = simulate_impact(HertzExact{}, setup, ResolvedContact{64});
+    REQUIRE(with.elapsed == without.elapsed);
+    const double t = with.elapsed;
+    const Vec gained = with.shot_after.velocity - without.shot_after.velocity;
+    CHECK((gained - g * t).norm() < 1e-9 * g.norm() * t);
+    const Vec moved = with.shot_after.position - without.shot_after.position;
+    CHECK((moved - 0.5 * g * t * t).norm() < 1e-9 * g.norm() * t * t);
+    CHECK(with.cor_normal == doctest::Approx(without.cor_normal).epsilon(1e-9));
+    if (pair) {
+      const Vec other_gained = with.other_after->velocity - without.other_after->velocity;
+      CHECK((other_gained - g * t).norm() < 1e-9 * g.norm() * t);
+    }
+  }
+}

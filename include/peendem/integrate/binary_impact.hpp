@@ -162,6 +162,7 @@ public:
   using Vector3 = Eigen::Matrix<T, 3, 1>;
   using SecondBody = std::conditional_t<two, Body<T>, NoSecondBody>;
   using SecondTorque = std::conditional_t<two, Vector3, NoSecondBody>;
+  static constexpr bool two_bodies = two;
 
   struct Sample {
     double overlap, normal_force, approach;
@@ -180,7 +181,9 @@ public:
     coeff_ = law.coefficients(s.pair, s.normal_restitution, s.tangential_restitution,
                               s.friction, steps_for_map);
     state_.a = s.shot;
-    if constexpr (two) state_.b = *s.other;
+    inverse_mass_a_ = T(1) / s.shot.mass;
+    has_gravity_ = gravity_.squaredNorm() > T(0);
+    if constexpr (two) state_.b = *s.other, inverse_mass_b_ = T(1) / s.other->mass;
     reset_contact(state_);
   }
   State& state() { return state_; }
@@ -231,10 +234,12 @@ private:
     if constexpr (two) s.tb.setZero();
   }
   void kick(State& s, T h) const {
-    s.a.velocity += h / s.a.mass * s.fa + h * gravity_;
+    if (has_gravity_) s.a.velocity += h * gravity_;
+    s.a.velocity += (h * inverse_mass_a_) * s.fa;
     s.a.angular_velocity += h * s.a.inverse_inertia * s.ta;
     if constexpr (two) {
-      s.b.velocity += -(h / s.b.mass) * s.fa + h * gravity_;
+      if (has_gravity_) s.b.velocity += h * gravity_;
+      s.b.velocity -= (h * inverse_mass_b_) * s.fa;
       s.b.angular_velocity += h * s.b.inverse_inertia * s.tb;
     }
   }
@@ -242,8 +247,8 @@ private:
     T overlap, arm_a, arm_b;
     Vector3 n;
     geometry(s, overlap, n, arm_a, arm_b);
-    Vector3 vrel = relative_velocity(s) - (arm_a * s.a.angular_velocity).cross(n);
-    if constexpr (two) vrel -= (arm_b * s.b.angular_velocity).cross(n);
+    Vector3 vrel = relative_velocity(s) - cross3(arm_a * s.a.angular_velocity, n);
+    if constexpr (two) vrel -= cross3(arm_b * s.b.angular_velocity, n);
     const T approach = -vrel.dot(n);
     if (overlap <= T(0)) {
       reset_contact(s);
@@ -254,15 +259,24 @@ private:
     const auto f = law_.evaluate(coeff_, kin, s.history, h);
     s.fa = Vector3(f.total.x, f.total.y, f.total.z);
     const Vector3 ft(f.tangential.x, f.tangential.y, f.tangential.z);
-    const Vector3 nxft = n.cross(ft);
+    const Vector3 nxft = cross3(n, ft);
     s.ta = -arm_a * nxft;
     if constexpr (two) s.tb = -arm_b * nxft;
     s.last = {double(overlap), double(f.normal_force), double(approach)};
   }
 
+  /// a x b in scalar operations (Eigen's packet form of the 3-vector cross product is longer
+  /// in latency, and the step is one latency chain).
+  static Vector3 cross3(const Vector3& a, const Vector3& b) {
+    return Vector3(a.y() * b.z() - a.z() * b.y(), a.z() * b.x() - a.x() * b.z(),
+                   a.x() * b.y() - a.y() * b.x());
+  }
+
   const Law& law_;
   ContactCoefficients<T> coeff_{};
   Vector3 wall_normal_, wall_point_, gravity_;
+  T inverse_mass_a_ = 0, inverse_mass_b_ = 0;
+  bool has_gravity_ = false;
   State state_;
 };
 
@@ -272,6 +286,79 @@ inline double parabolic_peak(double ym, double y0, double yp) {
   if (!(curvature < 0)) return y0;
   const double shift = 0.5 * (ym - yp) / curvature;
   return y0 - 0.25 * (ym - yp) * shift;
+}
+
+/// What the steps of a contact found: the step that ended it (1-based), the sampled maxima
+/// (refined by parabolas), and the time of the end from the touch.
+struct ContactSteps {
+  long steps = 0;
+  double peak_normal_force = 0, max_overlap = 0, end_time = 0;
+};
+
+[[noreturn, gnu::cold, gnu::noinline]] inline void throw_non_finite_contact(long step) {
+  throw simulation_error("impact: non-finite overlap or force at contact step " +
+                         std::to_string(step));
+}
+[[noreturn, gnu::cold, gnu::noinline]] inline void throw_endless_contact() {
+  throw simulation_error("impact: contact did not end within the step budget");
+}
+
+/// The steps of integrate_impact from the touch (at `lead` into the first step) to the end of
+/// the contact, with the samples that fall between. Flattened, so that the step is inlined into
+/// the loop with its contact law (BM_resolved_wall_impact: 4.7 to 4.2 us an impact, against a
+/// call per step).
+template <class Pair, class T, class OnSample>
+[[gnu::flatten]] ContactSteps step_through_contact(Pair& pair, T h, T lead, long max_steps,
+                                                   bool no_tension, double first_sample,
+                                                   double sample_interval, OnSample& on_sample) {
+  double prev_force = 0, prev2_force = 0, peak_force = 0, peak_force_refined = 0;
+  double prev_overlap = 0, prev2_overlap = 0, peak_overlap = 0, peak_overlap_refined = 0;
+  long k = 0;
+  bool in_contact = false;
+  double next_sample = first_sample;
+  ContactSteps out;
+  for (; k < max_steps; ++k) {
+    // Samples that fall inside this step: a copy advanced by the fraction of the step.
+    while (next_sample < (k + 1) * double(h) - double(lead)) {
+      auto copy = pair.state();
+      const double into_step = next_sample - (k * double(h) - double(lead));
+      if (into_step > 0) pair.advance(copy, T(into_step));
+      if constexpr (Pair::two_bodies) on_sample(copy.a, std::optional<Body<T>>(copy.b));
+      else on_sample(copy.a, std::optional<Body<T>>{});
+      next_sample += sample_interval;
+    }
+    const auto s = pair.step(h);
+    if (!std::isfinite(s.overlap) || !std::isfinite(s.normal_force)) throw_non_finite_contact(k);
+    if (s.overlap > 0) in_contact = true;
+    // Refine the sampled maxima when the sample before was the largest so far.
+    if (k >= 1 && prev_force >= peak_force && prev_force >= s.normal_force) {
+      peak_force = prev_force;
+      peak_force_refined = parabolic_peak(prev2_force, prev_force, s.normal_force);
+    }
+    if (k >= 1 && prev_overlap >= peak_overlap && prev_overlap >= s.overlap) {
+      peak_overlap = prev_overlap;
+      peak_overlap_refined = parabolic_peak(prev2_overlap, prev_overlap, s.overlap);
+    }
+    const bool ended = in_contact && s.approach < 0 &&
+                       (s.overlap <= 0 || (no_tension && s.normal_force <= 0));
+    if (ended) {
+      // End of contact inside this step, by linear interpolation of what crossed zero.
+      const double now = (k + 1) * double(h) - double(lead);
+      const bool by_overlap = s.overlap <= 0;
+      const double before = by_overlap ? prev_overlap : prev_force;
+      const double after = by_overlap ? s.overlap : s.normal_force;
+      const double frac = before > after ? before / (before - after) : 1.0;
+      out.end_time = now - double(h) * (1 - std::clamp(frac, 0.0, 1.0));
+      out.steps = k + 1;
+      break;
+    }
+    prev2_force = prev_force, prev_force = s.normal_force;
+    prev2_overlap = prev_overlap, prev_overlap = s.overlap;
+  }
+  if (k == max_steps) throw_endless_contact();
+  out.peak_normal_force = std::max(peak_force, peak_force_refined);
+  out.max_overlap = std::max(peak_overlap, peak_overlap_refined);
+  return out;
 }
 
 template <bool two, class T, class Law, class Stepping, class OnSample>
@@ -355,58 +442,13 @@ ImpactResult<T> integrate_impact(const Law& law, const ImpactSetup<T>& setup, St
   if constexpr (!resolved) lead = T(stepping.touch_phase) * h;
   pair.drift(-lead);
 
-  double prev_force = 0, prev2_force = 0, peak_force = 0, peak_force_refined = 0;
-  double prev_overlap = 0, prev2_overlap = 0, peak_overlap = 0, peak_overlap_refined = 0;
-  double end_time = 0;
-  const long max_steps = 100000L + long(100 * elastic_duration / h);
-  long k = 0;
-  bool in_contact = false;
-  double next_sample = first_sample;
-  for (; k < max_steps; ++k) {
-    // Samples that fall inside this step: a copy advanced by the fraction of the step.
-    while (next_sample < (k + 1) * double(h) - double(lead)) {
-      auto copy = pair.state();
-      const double into_step = next_sample - (k * double(h) - double(lead));
-      if (into_step > 0) pair.advance(copy, T(into_step));
-      if constexpr (two) on_sample(copy.a, std::optional<Body<T>>(copy.b));
-      else on_sample(copy.a, std::optional<Body<T>>{});
-      next_sample += sample_interval;
-    }
-    const auto s = pair.step(h);
-    if (!std::isfinite(s.overlap) || !std::isfinite(s.normal_force))
-      throw simulation_error("impact: non-finite overlap or force at contact step " +
-                             std::to_string(k));
-    if (s.overlap > 0) in_contact = true;
-    // Refine the sampled maxima when the sample before was the largest so far.
-    if (k >= 1 && prev_force >= peak_force && prev_force >= s.normal_force) {
-      peak_force = prev_force;
-      peak_force_refined = parabolic_peak(prev2_force, prev_force, s.normal_force);
-    }
-    if (k >= 1 && prev_overlap >= peak_overlap && prev_overlap >= s.overlap) {
-      peak_overlap = prev_overlap;
-      peak_overlap_refined = parabolic_peak(prev2_overlap, prev_overlap, s.overlap);
-    }
-    const bool ended = in_contact && s.approach < 0 &&
-                       (s.overlap <= 0 || (law.damping.no_tension && s.normal_force <= 0));
-    if (ended) {
-      // End of contact inside this step, by linear interpolation of what crossed zero.
-      const double now = (k + 1) * double(h) - double(lead);
-      const bool by_overlap = s.overlap <= 0;
-      const double before = by_overlap ? prev_overlap : prev_force;
-      const double after = by_overlap ? s.overlap : s.normal_force;
-      const double frac = before > after ? before / (before - after) : 1.0;
-      end_time = now - double(h) * (1 - std::clamp(frac, 0.0, 1.0));
-      r.steps_in_contact = k + 1;
-      break;
-    }
-    prev2_force = prev_force, prev_force = s.normal_force;
-    prev2_overlap = prev_overlap, prev_overlap = s.overlap;
-  }
-  if (k == max_steps) throw simulation_error("impact: contact did not end within the step budget");
-
-  r.peak_normal_force = std::max(peak_force, peak_force_refined);
-  r.max_overlap = std::max(peak_overlap, peak_overlap_refined);
-  r.contact_duration = end_time;
+  const ContactSteps steps = step_through_contact(
+      pair, h, lead, 100000L + long(100 * elastic_duration / h), law.damping.no_tension,
+      first_sample, sample_interval, on_sample);
+  r.steps_in_contact = steps.steps;
+  r.peak_normal_force = steps.peak_normal_force;
+  r.max_overlap = steps.max_overlap;
+  r.contact_duration = steps.end_time;
   const auto& end = pair.state();
   const Vector3 v_out = pair.relative_velocity(end);
   // Between two spheres the line of centres turns during an oblique contact: the rebound is
@@ -428,7 +470,7 @@ ImpactResult<T> integrate_impact(const Law& law, const ImpactSetup<T>& setup, St
   r.kinetic_energy_out = kinetic_energy_out;
   r.shot_after = end.a;
   if constexpr (two) r.other_after = end.b;
-  r.elapsed = (k + 1) * double(h) - double(lead);
+  r.elapsed = steps.steps * double(h) - double(lead);
   return r;
 }
 
