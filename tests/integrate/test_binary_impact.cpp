@@ -358,5 +358,8 @@ TEST_CASE("gravity during a contact: the bodies gain g t, and a frictionless wal
       const Vec other_gained = with.other_after->velocity - without.other_after->velocity;
       CHECK((other_gained - g * t).norm() < 1e-9 * g.norm() * t);
     }
+    // A NaN in g is not "no gravity": the contact stops with a diagnostic.
+    setup.gravity = Vec(0, std::numeric_limits<double>::quiet_NaN(), 0);
+    CHECK_THROWS_AS(simulate_impact(HertzExact{}, setup, ResolvedContact{64}), simulation_error);
   }
 }

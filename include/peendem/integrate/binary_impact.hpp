@@ -182,7 +182,7 @@ public:
                               s.friction, steps_for_map);
     state_.a = s.shot;
     inverse_mass_a_ = T(1) / s.shot.mass;
-    has_gravity_ = gravity_.squaredNorm() > T(0);
+    has_gravity_ = (gravity_.array() != T(0)).any();  // a NaN counts (and stops the contact)
     if constexpr (two) state_.b = *s.other, inverse_mass_b_ = T(1) / s.other->mass;
     reset_contact(state_);
   }
