@@ -303,14 +303,30 @@ struct ContactSteps {
   throw simulation_error("impact: contact did not end within the step budget");
 }
 
+// A sanitizer build does not flatten the contact's loop: with the instrumentation, inlining
+// the step there twice (step and sample) triples such a build's compile time (525 s against
+// 192 s for tests/scene/test_simulation.cpp), and it is not a build for speed.
+#if defined(__SANITIZE_ADDRESS__)
+#define PEENDEM_FLATTEN_CONTACT_LOOP
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define PEENDEM_FLATTEN_CONTACT_LOOP
+#endif
+#endif
+#ifndef PEENDEM_FLATTEN_CONTACT_LOOP
+#define PEENDEM_FLATTEN_CONTACT_LOOP [[gnu::flatten]]
+#endif
+
 /// The steps of integrate_impact from the touch (at `lead` into the first step) to the end of
 /// the contact, with the samples that fall between. Flattened, so that the step is inlined into
 /// the loop with its contact law (BM_resolved_wall_impact: 4.7 to 4.2 us an impact, against a
 /// call per step).
 template <class Pair, class T, class OnSample>
-[[gnu::flatten]] ContactSteps step_through_contact(Pair& pair, T h, T lead, long max_steps,
-                                                   bool no_tension, double first_sample,
-                                                   double sample_interval, OnSample& on_sample) {
+PEENDEM_FLATTEN_CONTACT_LOOP ContactSteps step_through_contact(Pair& pair, T h, T lead,
+                                                               long max_steps, bool no_tension,
+                                                               double first_sample,
+                                                               double sample_interval,
+                                                               OnSample& on_sample) {
   double prev_force = 0, prev2_force = 0, peak_force = 0, peak_force_refined = 0;
   double prev_overlap = 0, prev2_overlap = 0, peak_overlap = 0, peak_overlap_refined = 0;
   long k = 0;
