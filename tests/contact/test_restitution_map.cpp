@@ -197,3 +197,34 @@ TEST_CASE("restitution outside (0, 1] or below the map's reach is rejected by na
   CHECK_THROWS_AS(TsujiDamping{}.alpha<HertzNormal>(-0.1), peendem::invalid_argument);
   CHECK(exact.alpha<HertzNormal>(1.0) == doctest::Approx(0.0));
 }
+
+TEST_CASE("a map computes the nodes its queries need, and answers alike in any order") {
+  for (int steps : {0, 64}) {
+    CAPTURE(steps);
+    // Every node: all the coarse nodes first (each interval then sees both neighbours as it is
+    // computed), then the whole range of alpha read.
+    const auto whole = RestitutionMap::create<HertzNormal>(false, steps);
+    (void)whole->min_restitution();
+    for (double alpha = 0; alpha < 70; alpha += 1e-3) (void)whole->restitution(alpha);
+    const long all_nodes = whole->impacts_computed();
+    const auto one = RestitutionMap::create<HertzNormal>(false, steps);
+    CHECK(one->impacts_computed() == 0);
+    (void)one->alpha(0.4);
+    CHECK(one->impacts_computed() * 5 < all_nodes);  // 22 of 186, 94 of 992 (2026-12-25)
+
+    // A fresh map's first answer has the bits of the whole map's, wherever it falls.
+    for (double e = 0.98; e > 0.01; e *= 0.9) {
+      CAPTURE(e);
+      const double alpha = RestitutionMap::create<HertzNormal>(false, steps)->alpha(e);
+      CHECK(alpha == whole->alpha(e));
+      if (steps == 0) {
+        CHECK(RestitutionMap::create<HertzNormal>(false, 0)->peak_force_at(alpha) ==
+              whole->peak_force_at(alpha));
+        CHECK(RestitutionMap::create<HertzNormal>(false, 0)->duration_at(alpha) ==
+              whole->duration_at(alpha));
+      }
+      CHECK(RestitutionMap::create<HertzNormal>(false, steps)->restitution(alpha) ==
+            whole->restitution(alpha));
+    }
+  }
+}

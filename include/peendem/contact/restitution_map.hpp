@@ -16,6 +16,8 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
+#include <atomic>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -248,146 +250,272 @@ double continuous_rebound(double alpha, bool no_tension, double* duration_out = 
 /// e(alpha) tabulated and inverted by monotone cubic (Fritsch-Carlson) interpolation in ln e.
 /// The continuous-time map of a law with smooth variables also tabulates the impact's peak force
 /// and duration against alpha (peak_force_at, duration_at).
+///
+/// The table is computed where it is read. Its coarse nodes (alpha = expm1(u), u uniform) come
+/// in order, as far as a query needs them; the nodes that refine the interval between two
+/// coarse ones (bisection wherever ln e changes by more than a set step: e(alpha) steepens
+/// without bound where the damping approaches the value at which the rebound vanishes) come
+/// when a query falls in that interval or next to it. A scene with one or two CoRs computes a
+/// few dozen impacts instead of the whole table's hundreds (Hertz with tension: ~190 in
+/// continuous time, ~700 for a resolved contact's map). Every node is a function of its
+/// interval's ends alone, so what a query returns does not depend on the queries before it.
+/// Queries are thread-safe; one whose interval is ready takes no lock.
 class RestitutionMap {
 public:
   static constexpr double smallest_restitution = 2e-3;
 
+  /// The map of the normal law, the tension rule and the steps per contact (0: continuous
+  /// time). Nothing is computed before the first query.
   template <class Normal>
-  static RestitutionMap build(bool no_tension, int steps_per_contact) {
-    RestitutionMap m;
-    constexpr double unknown = std::numeric_limits<double>::quiet_NaN();
-    auto impact = [&](double alpha) -> ContinuousImpact {
-      if (steps_per_contact > 0)
-        return {dimensionless_rebound<Normal>(alpha, no_tension, steps_per_contact), unknown,
-                unknown};
-      if constexpr (requires { Normal::impact_smoothing_power; })
-        return continuous_impact<Normal>(alpha, no_tension);
-      // Continuous time for a law without smooth variables: the scheme's CoR error is first
-      // order in the step (the force law is not smooth at touch), so e(N) + (e(N) - e(N/2))
-      // removes it.
-      const double fine = dimensionless_rebound<Normal>(alpha, no_tension, 2048);
-      const double coarse = dimensionless_rebound<Normal>(alpha, no_tension, 1024);
-      return {2 * fine - coarse, unknown, unknown};
-    };
-    // Coarse nodes alpha = expm1(u), u uniform, then bisection wherever ln e changes by more
-    // than max_step_log_e between neighbours: e(alpha) steepens without bound where the
-    // damping approaches the value at which the rebound vanishes.
-    const int coarse_nodes = 64;
-    // The continuous-time map serves dt-sampled contacts, whose CoR the scheme misses by
-    // percents, so it takes a coarser table: for Hertz its inverse delivers the CoR asked for
-    // within 2e-5 relative with tension and 6.4e-5 without (e = 0.005 to 0.9999; the
-    // interpolation's error, continuous_rebound's own is ~1e-10), and each builds in 5-7 ms
-    // with its peak forces and durations (0.02 would give 4e-6 in about twice that). The
-    // discrete maps stay fine: their CoR is the exact claim.
-    const double u_max = std::log1p(60.0);
-    const double max_step_log_e = steps_per_contact > 0 ? 0.01 : 0.05;
-    struct Node {
-      double alpha, log_e;
-      ContinuousImpact impact;
-    };
-    std::vector<Node> nodes;  // alpha increasing
-    auto valid = [](double e) { return e > 0 && std::isfinite(e); };
-    auto refine = [&](auto&& self, double a0, double l0, double a1, double l1, int depth) -> void {
-      if (depth == 0 || std::abs(l1 - l0) <= max_step_log_e) return;
-      if (std::max(l0, l1) < std::log(smallest_restitution)) return;  // below the useful range
-      const double am = 0.5 * (a0 + a1);
-      const ContinuousImpact im = impact(am);
-      if (!valid(im.rebound)) return;
-      const double lm = std::log(im.rebound);
-      self(self, a0, l0, am, lm, depth - 1);
-      nodes.push_back({am, lm, im});
-      self(self, am, lm, a1, l1, depth - 1);
-    };
-    nodes.push_back({0.0, 0.0, impact(0.0)});
-    for (int j = 1; j <= coarse_nodes; ++j) {
-      const double alpha = std::expm1(u_max * j / coarse_nodes);
-      const ContinuousImpact im = impact(alpha);
-      if (!valid(im.rebound)) break;
-      const double l = std::log(im.rebound);
-      if (l >= nodes.back().log_e) break;  // monotone part only
-      const double a0 = nodes.back().alpha, l0 = nodes.back().log_e;
-      refine(refine, a0, l0, alpha, l, 24);
-      nodes.push_back({alpha, l, im});
-      if (im.rebound < smallest_restitution) break;
-    }
-    const bool shaped = !std::isnan(nodes.front().impact.peak_force);
-    for (const Node& node : nodes) {
-      if (!m.log_e_.empty() && node.log_e >= m.log_e_.back()) continue;  // strictly monotone
-      m.alpha_.push_back(node.alpha);
-      m.log_e_.push_back(node.log_e);
-      if (shaped) {
-        m.peak_.push_back(node.impact.peak_force);
-        m.duration_.push_back(node.impact.duration);
-      }
-    }
-    m.finish();
-    return m;
+  static std::unique_ptr<RestitutionMap> create(bool no_tension, int steps_per_contact) {
+    return std::unique_ptr<RestitutionMap>(
+        new RestitutionMap(&impact_of<Normal>, no_tension, steps_per_contact));
   }
+  RestitutionMap(const RestitutionMap&) = delete;
+  RestitutionMap& operator=(const RestitutionMap&) = delete;
 
   /// Whether the map tabulates the impact's peak force and duration (the continuous-time map
   /// of a normal law with `impact_smoothing_power`).
-  [[nodiscard]] bool has_impact_shape() const noexcept { return !peak_.empty(); }
+  [[nodiscard]] bool has_impact_shape() const {
+    (void)first_coarse([](const Node&) { return true; });  // node 0
+    return !std::isnan(coarse_[0].impact.peak_force);
+  }
   /// The continuous-time impact's peak normal force over F_e(d0) at damping alpha (cubic
   /// interpolation, within 1e-5), alpha within the map's range; NaN without a shape.
-  [[nodiscard]] double peak_force_at(double alpha) const { return shape_at(peak_, peak_slope_, alpha); }
+  [[nodiscard]] double peak_force_at(double alpha) const { return shape_at(true, alpha); }
   /// Its contact duration over t0 (as peak_force_at; without tension ~1e-3 for alpha below
   /// ~0.1, where the end moves as alpha^(4/5)).
-  [[nodiscard]] double duration_at(double alpha) const {
-    return shape_at(duration_, duration_slope_, alpha);
-  }
+  [[nodiscard]] double duration_at(double alpha) const { return shape_at(false, alpha); }
 
   /// The smallest CoR the map reaches (below it the damping would have to grow without bound).
-  [[nodiscard]] double min_restitution() const { return std::exp(log_e_.back()); }
+  /// Computes all the coarse nodes.
+  [[nodiscard]] double min_restitution() const {
+    (void)first_coarse([](const Node&) { return false; });
+    return std::exp(coarse_[coarse_count() - 1].log_e);
+  }
 
   /// alpha that delivers restitution e, e in [min_restitution(), 1].
   [[nodiscard]] double alpha(double restitution) const {
-    require_in("restitution", restitution, min_restitution(), bound::closed, 1.0, bound::closed);
+    const auto out_of_range = [&] {
+      require_in("restitution", restitution, min_restitution(), bound::closed, 1.0, bound::closed);
+    };
+    if (!(restitution > 0 && restitution <= 1)) out_of_range();  // throws
     const double x = std::log(restitution);
-    // log_e_ decreases with the index.
-    auto it = std::lower_bound(log_e_.begin(), log_e_.end(), x, std::greater<>());
-    std::size_t j = std::clamp<std::size_t>(static_cast<std::size_t>(it - log_e_.begin()), 1,
-                                            log_e_.size() - 1);
-    const std::size_t i = j - 1;  // x in [log_e_[j], log_e_[i]]
-    return hermite(log_e_, alpha_, slope_, i, x);
+    int c = first_coarse([x](const Node& n) { return n.log_e <= x; });
+    if (c < 0) {  // below the last node: only e = min_restitution() itself (x rounds below)
+      out_of_range();
+      c = coarse_count() - 1;
+    }
+    if (coarse_count() < 2) return 0.0;  // a map without damped nodes: e = 1 only
+    const Table& s = segment(std::max(c, 1));
+    // log_e decreases with the index; x in [log_e[k], log_e[k - 1]].
+    const auto it = std::lower_bound(s.log_e.begin(), s.log_e.end(), x, std::greater<>());
+    const std::size_t k = std::clamp<std::size_t>(std::size_t(it - s.log_e.begin()), 1,
+                                                  s.log_e.size() - 1);
+    return hermite(s.log_e, s.alpha, s.slope, k - 1, x);
   }
 
   /// The CoR that damping alpha delivers (interpolated from the table, for reports).
   [[nodiscard]] double restitution(double alpha) const {
-    auto it = std::lower_bound(alpha_.begin(), alpha_.end(), alpha);
-    if (it == alpha_.begin()) return 1.0;
-    if (it == alpha_.end()) return min_restitution();
-    const std::size_t j = it - alpha_.begin(), i = j - 1;
-    const double t = (alpha - alpha_[i]) / (alpha_[j] - alpha_[i]);
-    return std::exp(log_e_[i] + t * (log_e_[j] - log_e_[i]));
+    if (!(alpha > 0)) return 1.0;
+    const int c = first_coarse([alpha](const Node& n) { return n.alpha >= alpha; });
+    if (c < 0) return min_restitution();
+    const Table& s = segment(c);  // c >= 1: node 0 is alpha = 0
+    const std::size_t j = std::size_t(std::lower_bound(s.alpha.begin(), s.alpha.end(), alpha) -
+                                      s.alpha.begin()),
+                      i = j - 1;
+    const double t = (alpha - s.alpha[i]) / (s.alpha[j] - s.alpha[i]);
+    return std::exp(s.log_e[i] + t * (s.log_e[j] - s.log_e[i]));
   }
 
-  /// One map per (law, tension rule, steps), built on first use, shared, thread-safe.
+  /// How many impacts the map has computed so far (each a node; for tests and reports).
+  [[nodiscard]] long impacts_computed() const noexcept {
+    return impacts_computed_.load(std::memory_order_relaxed);
+  }
+
+  /// One map per (law, tension rule, steps), shared, thread-safe.
   template <class Normal>
   static const RestitutionMap& cached(bool no_tension, int steps_per_contact) {
     static std::mutex mutex;
     static std::map<std::pair<bool, int>, std::unique_ptr<RestitutionMap>> maps;
     std::lock_guard lock(mutex);
     auto& slot = maps[{no_tension, steps_per_contact}];
-    if (!slot) slot = std::make_unique<RestitutionMap>(build<Normal>(no_tension, steps_per_contact));
+    if (!slot) slot = create<Normal>(no_tension, steps_per_contact);
     return *slot;
   }
 
 private:
-  void finish() {
-    const std::size_t n = log_e_.size();
-    std::vector<double> secant(n - 1);
-    for (std::size_t i = 0; i + 1 < n; ++i)
-      secant[i] = (alpha_[i + 1] - alpha_[i]) / (log_e_[i + 1] - log_e_[i]);
-    slope_.assign(n, 0.0);
-    slope_[0] = secant[0];
-    slope_[n - 1] = secant[n - 2];
-    for (std::size_t i = 1; i + 1 < n; ++i)  // Fritsch-Carlson: monotone, no overshoot
-      slope_[i] = secant[i - 1] * secant[i] <= 0
-                      ? 0.0
-                      : 2.0 / (1.0 / secant[i - 1] + 1.0 / secant[i]);
-    peak_slope_ = parabola_slopes(alpha_, peak_);
-    duration_slope_ = parabola_slopes(alpha_, duration_);
+  using ImpactFunction = ContinuousImpact (*)(double alpha, bool no_tension, int steps);
+  struct Node {
+    double alpha, log_e;
+    ContinuousImpact impact;
+  };
+  /// Nodes (alpha increasing) with their interpolation slopes: a window of the table, or the
+  /// segment of it between two coarse nodes.
+  struct Table {
+    std::vector<double> log_e, alpha, slope;
+    std::vector<double> peak, duration, peak_slope, duration_slope;  // with a shape only
+    void push(const Node& node, bool shaped) {
+      alpha.push_back(node.alpha);
+      log_e.push_back(node.log_e);
+      if (shaped) {
+        peak.push_back(node.impact.peak_force);
+        duration.push_back(node.impact.duration);
+      }
+    }
+    /// The slopes of every node; those of a window's ends are right only where the window
+    /// ends the whole table.
+    void finish() {
+      const std::size_t n = log_e.size();
+      std::vector<double> secant(n - 1);
+      for (std::size_t i = 0; i + 1 < n; ++i)
+        secant[i] = (alpha[i + 1] - alpha[i]) / (log_e[i + 1] - log_e[i]);
+      slope.assign(n, 0.0);
+      slope[0] = secant[0];
+      slope[n - 1] = secant[n - 2];
+      for (std::size_t i = 1; i + 1 < n; ++i)  // Fritsch-Carlson: monotone, no overshoot
+        slope[i] = secant[i - 1] * secant[i] <= 0
+                       ? 0.0
+                       : 2.0 / (1.0 / secant[i - 1] + 1.0 / secant[i]);
+      peak_slope = parabola_slopes(alpha, peak);
+      duration_slope = parabola_slopes(alpha, duration);
+    }
+    /// Nodes [begin, end) with their slopes.
+    Table slice(std::size_t begin, std::size_t end) const {
+      const auto cut = [&](const std::vector<double>& v) {
+        return v.empty() ? v : std::vector<double>(v.begin() + begin, v.begin() + end);
+      };
+      return {cut(log_e), cut(alpha), cut(slope), cut(peak), cut(duration), cut(peak_slope),
+              cut(duration_slope)};
+    }
+  };
+  static constexpr int coarse_intervals = 64;
+
+  RestitutionMap(ImpactFunction impact, bool no_tension, int steps_per_contact)
+      : impact_(impact), no_tension_(no_tension), steps_per_contact_(steps_per_contact),
+        // The continuous-time map serves dt-sampled contacts, whose CoR the scheme misses by
+        // percents, so it takes a coarser table: for Hertz its inverse delivers the CoR asked
+        // for within 2e-5 relative with tension and 6.4e-5 without (e = 0.005 to 0.9999; the
+        // interpolation's error, continuous_rebound's own is ~1e-10); 0.02 would give 4e-6
+        // from about twice the nodes. The discrete maps stay fine: their CoR is the exact claim.
+        max_step_log_e_(steps_per_contact > 0 ? 0.01 : 0.05) {}
+
+  template <class Normal>
+  static ContinuousImpact impact_of(double alpha, bool no_tension, int steps_per_contact) {
+    constexpr double unknown = std::numeric_limits<double>::quiet_NaN();
+    if (steps_per_contact > 0)
+      return {dimensionless_rebound<Normal>(alpha, no_tension, steps_per_contact), unknown,
+              unknown};
+    if constexpr (requires { Normal::impact_smoothing_power; }) {
+      return continuous_impact<Normal>(alpha, no_tension);
+    } else {
+      // Continuous time for a law without smooth variables: the scheme's CoR error is first
+      // order in the step (the force law is not smooth at touch), so e(N) + (e(N) - e(N/2))
+      // removes it.
+      const double fine = dimensionless_rebound<Normal>(alpha, no_tension, 2048);
+      const double coarse = dimensionless_rebound<Normal>(alpha, no_tension, 1024);
+      return {2 * fine - coarse, unknown, unknown};
+    }
   }
+  ContinuousImpact impact(double alpha) const {
+    impacts_computed_.fetch_add(1, std::memory_order_relaxed);
+    return impact_(alpha, no_tension_, steps_per_contact_);
+  }
+  static bool valid(double e) { return e > 0 && std::isfinite(e); }
+
+  /// The coarse nodes known so far (published with release order, after they are written).
+  int coarse_count() const noexcept { return coarse_state_.load(std::memory_order_acquire) >> 1; }
+  /// The first coarse node at which `reached` holds (false, then true along the nodes), taking
+  /// the nodes known and computing more while it has not; -1 if the nodes end first.
+  template <class Reached>
+  int first_coarse(Reached reached) const {
+    for (;;) {
+      const int state = coarse_state_.load(std::memory_order_acquire), n = state >> 1;
+      int lo = 0, hi = n;
+      while (lo < hi) {
+        const int mid = (lo + hi) / 2;
+        if (reached(coarse_[mid])) hi = mid;
+        else lo = mid + 1;
+      }
+      if (lo < n) return lo;
+      if (state & 1) return -1;
+      std::lock_guard lock(mutex_);
+      extend_coarse_locked();
+    }
+  }
+  /// With the lock: the next coarse node, or the end of them (state = 2 count + ended).
+  void extend_coarse_locked() const {
+    const int state = coarse_state_.load(std::memory_order_relaxed), j = state >> 1;
+    if (state & 1) return;
+    const auto publish = [&](int count, bool ended) {
+      coarse_state_.store(2 * count + int(ended), std::memory_order_release);
+    };
+    if (j == 0) {
+      coarse_[0] = {0.0, 0.0, impact(0.0)};
+      return publish(1, false);
+    }
+    const double u_max = std::log1p(60.0);
+    const double alpha = std::expm1(u_max * j / coarse_intervals);
+    const ContinuousImpact im = impact(alpha);
+    if (!valid(im.rebound)) return publish(j, true);
+    const double l = std::log(im.rebound);
+    if (l >= coarse_[j - 1].log_e) return publish(j, true);  // monotone part only
+    coarse_[j] = {alpha, l, im};
+    publish(j + 1, im.rebound < smallest_restitution || j == coarse_intervals);
+  }
+  /// With the lock: the nodes that refine coarse interval c (between nodes c - 1 and c).
+  const std::vector<Node>& refined_locked(int c) const {
+    if (refined_done_[c]) return refined_[c];
+    std::vector<Node> found;
+    auto refine = [&](auto&& self, double a0, double l0, double a1, double l1, int depth) -> void {
+      if (depth == 0 || std::abs(l1 - l0) <= max_step_log_e_) return;
+      if (std::max(l0, l1) < std::log(smallest_restitution)) return;  // below the useful range
+      const double am = 0.5 * (a0 + a1);
+      const ContinuousImpact im = impact(am);
+      if (!valid(im.rebound)) return;
+      const double lm = std::log(im.rebound);
+      self(self, a0, l0, am, lm, depth - 1);
+      found.push_back({am, lm, im});
+      self(self, am, lm, a1, l1, depth - 1);
+    };
+    const Node &left = coarse_[c - 1], &right = coarse_[c];
+    refine(refine, left.alpha, left.log_e, right.alpha, right.log_e, 24);
+    // ln e strictly decreasing between the two coarse nodes: a scheme whose e(alpha) is not
+    // monotone (the linear law's at a few dozen steps with tension) loses the nodes out of order.
+    double last = left.log_e;
+    for (const Node& node : found)
+      if (node.log_e < last && node.log_e > right.log_e) {
+        refined_[c].push_back(node);
+        last = node.log_e;
+      }
+    refined_done_[c] = true;
+    return refined_[c];
+  }
+  /// Coarse interval c (1 <= c < coarse_count()) with its slopes, which also depend on the
+  /// nodes next to it: computed from a window over intervals c - 1 to c + 1.
+  const Table& segment(int c) const {
+    if (segment_ready_[c].load(std::memory_order_acquire)) return segment_[c];
+    std::lock_guard lock(mutex_);
+    if (segment_ready_[c].load(std::memory_order_relaxed)) return segment_[c];
+    while (coarse_count() <= c + 1 && !(coarse_state_.load(std::memory_order_relaxed) & 1))
+      extend_coarse_locked();
+    const bool shaped = !std::isnan(coarse_[0].impact.peak_force);
+    const int first = std::max(c - 1, 1), last = std::min(c + 1, coarse_count() - 1);
+    Table window;
+    std::size_t begin = 0, end = 0;
+    window.push(coarse_[first - 1], shaped);
+    for (int k = first; k <= last; ++k) {
+      if (k == c) begin = window.alpha.size() - 1;
+      for (const Node& node : refined_locked(k)) window.push(node, shaped);
+      window.push(coarse_[k], shaped);
+      if (k == c) end = window.alpha.size();
+    }
+    window.finish();
+    segment_[c] = window.slice(begin, end);
+    segment_ready_[c].store(true, std::memory_order_release);
+    return segment_[c];
+  }
+
   /// At each node, the slope of the parabola through it and its neighbours (one-sided at the
   /// ends): third-order cubic Hermite interpolation of a smooth, not necessarily monotone y(x).
   static std::vector<double> parabola_slopes(const std::vector<double>& x,
@@ -414,16 +542,37 @@ private:
     const double h01 = t * t * (3 - 2 * t), h11 = t * t * (t - 1);
     return h00 * y[i] + h10 * dx * slope[i] + h01 * y[j] + h11 * dx * slope[j];
   }
-  double shape_at(const std::vector<double>& values, const std::vector<double>& slopes,
-                  double alpha) const {
-    if (values.empty() || !(alpha >= alpha_.front() && alpha <= alpha_.back()))
-      return std::numeric_limits<double>::quiet_NaN();
-    const auto it = std::upper_bound(alpha_.begin(), alpha_.end(), alpha);
-    const std::size_t i = std::min<std::size_t>(std::size_t(it - alpha_.begin()), alpha_.size() - 1) - 1;
-    return hermite(alpha_, values, slopes, i, alpha);
+  /// The peak force (or the duration) at alpha in [0, the last node's alpha]; NaN elsewhere
+  /// and without a shape.
+  double shape_at(bool peak, double alpha) const {
+    constexpr double unknown = std::numeric_limits<double>::quiet_NaN();
+    if (!has_impact_shape() || !(alpha >= 0)) return unknown;
+    int c = first_coarse([alpha](const Node& n) { return n.alpha > alpha; });
+    if (c < 0) {  // alpha at or beyond the last node
+      c = coarse_count() - 1;
+      if (!(alpha <= coarse_[c].alpha)) return unknown;
+    }
+    if (coarse_count() < 2) return unknown;
+    const Table& s = segment(std::max(c, 1));
+    const std::size_t k = std::size_t(std::upper_bound(s.alpha.begin(), s.alpha.end(), alpha) -
+                                      s.alpha.begin());
+    const std::size_t i = std::min(k, s.alpha.size() - 1) - 1;
+    return peak ? hermite(s.alpha, s.peak, s.peak_slope, i, alpha)
+                : hermite(s.alpha, s.duration, s.duration_slope, i, alpha);
   }
-  std::vector<double> log_e_, alpha_, slope_;
-  std::vector<double> peak_, duration_, peak_slope_, duration_slope_;  // with a shape only
+
+  ImpactFunction impact_;
+  bool no_tension_;
+  int steps_per_contact_;
+  double max_step_log_e_;
+  mutable std::mutex mutex_;  // held while nodes are computed
+  mutable std::atomic<int> coarse_state_{0};  // 2 * (coarse nodes known) + (no more to come)
+  mutable std::array<Node, coarse_intervals + 1> coarse_{};
+  mutable std::array<std::vector<Node>, coarse_intervals + 1> refined_{};  // with the lock
+  mutable std::array<bool, coarse_intervals + 1> refined_done_{};         // with the lock
+  mutable std::array<Table, coarse_intervals + 1> segment_{};
+  mutable std::array<std::atomic<bool>, coarse_intervals + 1> segment_ready_{};
+  mutable std::atomic<long> impacts_computed_{0};
 };
 
 }  // namespace peendem
