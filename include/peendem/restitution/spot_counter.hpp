@@ -8,12 +8,15 @@
 // of cell size r, so a query reads the 3 x 3 cells around its own: O(1) amortised while the
 // number of impacts per cell stays bounded (the count itself is O(impacts within ~r)).
 // A cell keeps its points' two coordinates in two arrays, read in xsimd batches by the count.
+// The cells come in tiles of 16 x 16, found by hashing: a query usually reads one tile, found
+// once, where a hash per cell cost nine lookups (each a division by the table's prime size).
 // Cell indices are wrapped to 32 bits per axis: far-apart cells may share a bucket, which
 // costs time but never correctness, since every candidate's distance is checked.
 #pragma once
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <array>
 #include <bit>
 #include <cmath>
 #include <cstddef>
@@ -87,16 +90,32 @@ public:
     const Cell c = cell_of(point);
     const T r2 = radius_ * radius_;
     std::size_t n = 0;
-    for (std::int64_t dx = -1; dx <= 1; ++dx)
-      for (std::int64_t dy = -1; dy <= 1; ++dy) {
-        const auto bucket = cells_.find(key(c.x + dx, c.y + dy));
-        if (bucket != cells_.end()) n += bucket->second.count_within(point, r2);
+    // The 3 x 3 cells around c (wrapped indices), tile by tile: at most 2 x 2 tiles.
+    const std::int32_t x[3] = {wrap(c.x - 1), wrap(c.x), wrap(c.x + 1)};
+    const std::int32_t y[3] = {wrap(c.y - 1), wrap(c.y), wrap(c.y + 1)};
+    for (int i = 0; i < 3;) {
+      const std::int32_t tx = tile_of(x[i]);
+      int i_end = i + 1;
+      while (i_end < 3 && tile_of(x[i_end]) == tx) ++i_end;
+      for (int j = 0; j < 3;) {
+        const std::int32_t ty = tile_of(y[j]);
+        int j_end = j + 1;
+        while (j_end < 3 && tile_of(y[j_end]) == ty) ++j_end;
+        const auto tile = tiles_.find(key(tx, ty));
+        if (tile != tiles_.end())
+          for (int a = i; a < i_end; ++a)
+            for (int b = j; b < j_end; ++b)
+              n += tile->second[local(x[a], y[b])].count_within(point, r2);
+        j = j_end;
       }
+      i = i_end;
+    }
     return n;
   }
   void record(const Vector2& point) {
     const Cell c = cell_of(point);
-    Bucket& b = cells_[key(c.x, c.y)];
+    const std::int32_t x = wrap(c.x), y = wrap(c.y);
+    Bucket& b = tiles_[key(tile_of(x), tile_of(y))][local(x, y)];
     b.u.push_back(point[0]);
     b.v.push_back(point[1]);
     ++size_;
@@ -111,7 +130,7 @@ public:
   [[nodiscard]] std::size_t size() const noexcept { return size_; }
   [[nodiscard]] T influence_radius() const noexcept { return radius_; }
   void clear() {
-    cells_.clear();
+    tiles_.clear();
     size_ = 0;
   }
 
@@ -170,22 +189,61 @@ private:
     };
     return {index(p[0]), index(p[1])};
   }
-  static std::uint64_t key(std::int64_t x, std::int64_t y) noexcept {
+  static std::int32_t wrap(std::int64_t i) noexcept {
+    return static_cast<std::int32_t>(static_cast<std::uint32_t>(i));
+  }
+  static constexpr int tile_bits = 4;  // 16 x 16 cells a tile
+  using Tile = std::array<Bucket, std::size_t(1) << (2 * tile_bits)>;
+  static std::int32_t tile_of(std::int32_t i) noexcept { return i >> tile_bits; }  // floor
+  static std::size_t local(std::int32_t x, std::int32_t y) noexcept {
+    constexpr std::int32_t mask = (1 << tile_bits) - 1;
+    return (std::size_t(x & mask) << tile_bits) | std::size_t(y & mask);
+  }
+  /// The key of a tile, or of a cell in a checkpoint: the two 32-bit indices side by side.
+  static std::uint64_t key(std::int32_t x, std::int32_t y) noexcept {
     return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(x)) << 32) |
            static_cast<std::uint32_t>(y);
   }
 
 public:
-  /// Checkpoint state (io/checkpoint.hpp).
+  /// Checkpoint state (io/checkpoint.hpp): the non-empty cells as (cell key, bucket) pairs,
+  /// the layout of a map from cell to bucket, then the size.
   template <class Archive>
   void checkpoint(Archive& a) {
-    a(cells_);
+    if constexpr (Archive::reading) {
+      std::unordered_map<std::uint64_t, Bucket> cells;
+      a(cells);
+      tiles_.clear();
+      for (auto& [cell, bucket] : cells) {
+        const std::int32_t x = wrap(std::int64_t(cell >> 32)), y = wrap(std::int64_t(cell));
+        tiles_[key(tile_of(x), tile_of(y))][local(x, y)] = std::move(bucket);
+      }
+    } else {
+      std::uint64_t cells = 0;
+      for (const auto& tile : tiles_)
+        for (const Bucket& b : tile.second) cells += !b.u.empty();
+      a(cells);
+      for (auto& [tile_key, tile] : tiles_) {
+        const std::int32_t tx = wrap(std::int64_t(tile_key >> 32));
+        const std::int32_t ty = wrap(std::int64_t(tile_key));
+        for (std::size_t k = 0; k < tile.size(); ++k) {
+          if (tile[k].u.empty()) continue;
+          const std::int32_t lx = std::int32_t(k >> tile_bits);
+          const std::int32_t ly = std::int32_t(k & ((std::size_t(1) << tile_bits) - 1));
+          // The tile's first cell plus the local offset, in 32-bit wrapped arithmetic.
+          std::uint64_t cell = key(wrap(std::int64_t(std::uint32_t(tx) << tile_bits) + lx),
+                                   wrap(std::int64_t(std::uint32_t(ty) << tile_bits) + ly));
+          a(cell);
+          a(tile[k]);
+        }
+      }
+    }
     a(size_);
   }
 
 private:
   T radius_;
-  std::unordered_map<std::uint64_t, Bucket, KeyHash> cells_;
+  std::unordered_map<std::uint64_t, Tile, KeyHash> tiles_;
   std::size_t size_ = 0;
 };
 
