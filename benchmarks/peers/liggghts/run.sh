@@ -24,7 +24,7 @@
 #                         "shot_target_collisions N" and "shot_shot_collisions N" in it (or the
 #                         JSON keys of shot_peening --json) are shown beside LIGGGHTS' counts.
 # Times are of the whole process (start-up included: about 0.5 s of wall time for LIGGGHTS,
-# mostly Open MPI's singleton start, 0.2 s of cpu), by /usr/bin/time: wall and cpu (user + sys).
+# mostly Open MPI's singleton start, 0.2 s of cpu): wall and cpu (user + sys), see timed().
 # "Loop time" is LIGGGHTS' own timer summed over the run segments (the time stepping only).
 # The load average (uptime) is printed with each run: the machine is shared.
 set -euo pipefail
@@ -50,18 +50,27 @@ mkdir -p "$WORKDIR"
 [[ -f "$here/nozzle_disc.stl" && -f "$here/target_square.stl" ]] || python3 "$here/make_meshes.py"
 
 load() { uptime | sed 's/.*load average: //'; }
-median() { python3 -c 'import statistics,sys; print(f"{statistics.median(float(x) for x in sys.argv[1:]):.3f}")' "$@"; }
+median() { python3 -c 'import statistics,sys; print(f"{statistics.median(float(x) for x in sys.argv[1:]):.4f}")' "$@"; }
 spread() { python3 -c 'import sys; v=[float(x) for x in sys.argv[1:]]; print(f"{min(v):.2f}-{max(v):.2f}")' "$@"; }
 key() { awk -v k="$1" '$1 == k { print $2 }' "$2"; }
 
-# Runs "$@" under /usr/bin/time; prints "wall_s cpu_s" (cpu = user + sys, the figure that a
-# shared, oversubscribed machine disturbs least). Its stdout goes to $out.
+# Runs "$@" and prints "wall_s cpu_s" (cpu = user + sys of the process and its children, the
+# figure that a shared, oversubscribed machine disturbs least), both to the millisecond, from
+# getrusage: /usr/bin/time prints cpu to 10 ms, which moved a 0.25 s run's ratio by 4 %.
+# Its stdout goes to $out.
 timed() {
-  local out="$1" tf; shift
-  tf=$(mktemp "$WORKDIR/time.XXXX")
-  /usr/bin/time -f "%e %U %S" -o "$tf" "$@" >"$out"
-  awk '{ printf "%.3f %.3f\n", $1, $2 + $3 }' "$tf"
-  rm -f "$tf"
+  local out="$1"; shift
+  python3 -c '
+import resource, subprocess, sys, time
+def cpu():  # of the children waited for (python may start some of its own first)
+    used = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return used.ru_utime + used.ru_stime
+cpu_before, start = cpu(), time.perf_counter()
+with open(sys.argv[1], "wb") as out:
+    code = subprocess.call(sys.argv[2:], stdout=out)
+wall = time.perf_counter() - start
+print(f"{wall:.4f} {cpu() - cpu_before:.4f}")
+sys.exit(code)' "$out" "$@"
 }
 
 # One LIGGGHTS run: screen file $1, then -var pairs; prints "wall_s cpu_s".
@@ -131,7 +140,7 @@ configuration() {  # angle wall skin label
     local pmed pcmed
     pmed=$(median "${pwalls[@]}")
     pcmed=$(median "${pcpus[@]}")
-    row+=" | $pmed | $pcmed | $(python3 -c "print(f'{$med / $pmed:.1f} / {$cmed / $pcmed:.1f}')") | $(peendem_count "$WORKDIR/$tag.r1.peendem" shot_target_collisions) | $(peendem_count "$WORKDIR/$tag.r1.peendem" shot_shot_collisions)"
+    row+=" | $pmed | $pcmed | $(python3 -c "print(f'{$med / $pmed:.2f} / {$cmed / $pcmed:.2f}')") | $(peendem_count "$WORKDIR/$tag.r1.peendem" shot_target_collisions) | $(peendem_count "$WORKDIR/$tag.r1.peendem" shot_shot_collisions)"
   fi
   rows+=("$row |")
 }
