@@ -404,6 +404,11 @@ struct ChosenRestitution {
   [[nodiscard]] double tangential(const peendem::ImpactInfo<double>& impact) const {
     return std::visit([&](const auto& m) { return double(m.tangential(impact)); }, model);
   }
+  /// Whether the chosen model reads the spot count (the fixed CoR does not).
+  [[nodiscard]] bool reads_spot_count() const {
+    return std::visit([](const auto& m) { return std::decay_t<decltype(m)>::needs_spot_count; },
+                      model);
+  }
 };
 
 /// Calls f(restitution, pairs) with the restitution model and pair source the config names.

@@ -134,7 +134,11 @@ SceneResults run_scene(const Config& c, const Scene& scene, Restitution restitut
   using namespace peendem;
   using Coverage = WhenAsked<CoverageHistory<double>>;
   using Log = WhenAsked<ImpactLog<double>>;
-  Simulation sim(scene.settings, HertzMindlinExact{}, std::move(restitution), std::move(pairs),
+  // The impact records (impacts.csv, the plots' log) carry the spot counts; without them a
+  // fixed CoR needs none.
+  auto settings = scene.settings;
+  settings.record_spot_counts = plots || !c.out.empty();
+  Simulation sim(settings, HertzMindlinExact{}, std::move(restitution), std::move(pairs),
                  CircularNozzle<double>(scene.nozzle),
                  when_asked<ImpactLog<double>>(plots, [] { return ImpactLog<double>{}; }),
                  CollisionCounter{}, EnergyDissipation<double>{},

@@ -329,6 +329,50 @@ TEST_CASE("kinetic energy in = out + dissipated, over a scene with all contact k
   }
 }
 
+namespace {
+/// The impact-count table or a fixed CoR, chosen at run time (as the examples choose a model).
+struct TableOrFixed {
+  static constexpr bool needs_spot_count = true;
+  static constexpr bool needs_impact_conditions = false;
+  bool table = true;
+  [[nodiscard]] double normal(const ImpactInfo<double>& impact) const {
+    return table ? ImpactCountTable<double>{}.normal(impact) : 0.4;
+  }
+  [[nodiscard]] double tangential(const ImpactInfo<double>& impact) const {
+    return table ? ImpactCountTable<double>{}.tangential(impact) : 0.4;
+  }
+  [[nodiscard]] bool reads_spot_count() const { return table; }
+};
+}  // namespace
+
+TEST_CASE("spots are counted where the model reads the count or the records want it") {
+  // Four shots down one spot, 3 mm apart (each contact ends before the next touches).
+  std::vector<ScheduledShot<double>> shots;
+  for (int k = 0; k < 4; ++k)
+    shots.push_back(shot_at(V3(1e-4 * k, 0, shot_radius + 2e-6 + 3e-3 * k), V3(0, 0, -100)));
+  for (const bool table : {true, false})
+    for (const bool record : {true, false}) {
+      CAPTURE(table);
+      CAPTURE(record);
+      auto settings = cube_settings(0.2 * rayleigh_time_step(shot_radius, Material<double>::steel()));
+      settings.shot_limit = shots.size();
+      settings.record_spot_counts = record;
+      Simulation sim(settings, HertzExact{}, TableOrFixed{table}, NoPairs{},
+                     ShotList<double>(shots), ImpactLog<double>{});
+      REQUIRE(sim.run({}) == StopReason::drained);
+      auto log = sim.observer<ImpactLog<double>>().records();
+      REQUIRE(log.size() == shots.size());
+      std::sort(log.begin(), log.end(), [](const auto& a, const auto& b) { return a.time < b.time; });
+      const bool counted = table || record;
+      CHECK(sim.spot_counter().size() == (counted ? shots.size() : 0));
+      for (std::size_t k = 0; k < log.size(); ++k) {
+        CHECK(log[k].spot_count == (counted ? k : 0));  // all within 0.58 mm of each other
+        CHECK(log[k].normal_restitution ==
+              (table ? ImpactCountTable<double>{}.normal({100, 90, std::uint32_t(k)}) : 0.4));
+      }
+    }
+}
+
 TEST_CASE("the same seed gives a byte-identical impact log; another seed does not") {
   const auto run = [](std::uint64_t seed) {
     auto p = paper_nozzle_parameters<double>(100.0, 90.0);

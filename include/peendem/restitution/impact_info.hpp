@@ -7,7 +7,10 @@
 //   static constexpr bool needs_spot_count         reads ImpactInfo::spot_count
 //   static constexpr bool needs_impact_conditions  reads impact_speed and impact_angle
 // so a caller fills (and pays for) only what the model reads: without needs_spot_count no
-// SpotCounter is needed. Each returned CoR is in (0, 1].
+// SpotCounter is needed. Each returned CoR is in (0, 1]. A model chosen at run time among
+// others may also offer
+//   bool reads_spot_count() const                  whether this one reads the count now
+// (Simulation then counts only where it does, or where SceneSettings::record_spot_counts).
 #pragma once
 
 #include <concepts>

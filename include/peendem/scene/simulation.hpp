@@ -103,6 +103,11 @@ struct SceneSettings {
   Vector3 domain_lower = Vector3::Constant(-infinity);  ///< shots with centre outside are removed
   Vector3 domain_upper = Vector3::Constant(infinity);
   T influence_radius = T(0.58e-3);        ///< spot counter's region of influence (m)
+  /// Spot counts (TargetImpact::spot_count) for the impact records also where the restitution
+  /// model reads none: matters only for a model whose run-time reads_spot_count() can say it
+  /// does not (a model chosen at run time, as in the examples); false then leaves them 0 and
+  /// saves the count, ~2 % of a fixed-CoR run of the paper's scene.
+  bool record_spot_counts = true;
   std::size_t shot_limit = std::numeric_limits<std::size_t>::max();  ///< shots beyond are dropped
   /// Resolved shot-target contacts: a shot that will touch a face of the target within the
   /// next step, with no other shot in reach for the contact's duration, has its whole contact
@@ -1221,6 +1226,14 @@ private:
                        settings_.target_material);
   }
 
+  /// Whether impacts are counted at their spots (with a model that needs_spot_count): always,
+  /// unless the model says at run time that it reads no count and the records want none.
+  bool spots_wanted() const noexcept {
+    if constexpr (requires { restitution_.reads_spot_count(); })
+      return settings_.record_spot_counts || bool(restitution_.reads_spot_count());
+    else
+      return true;
+  }
   /// The impact as it starts: kinematics, spot count (recorded now) and the CoR it gets.
   TargetImpact<T> describe_impact(std::size_t i, const Vector3& v, const WallContact<T>& contact,
                                   T time) {
@@ -1239,8 +1252,9 @@ private:
     info.impact_speed = r.impact_speed;
     info.impact_angle = r.impact_angle;
     if constexpr (counts_spots)
-      info.spot_count =
-          std::uint32_t(spots_.count_and_record(settings_.spot_coordinates(r.point)));
+      if (spots_wanted())
+        info.spot_count =
+            std::uint32_t(spots_.count_and_record(settings_.spot_coordinates(r.point)));
     r.spot_count = info.spot_count;
     r.normal_restitution = restitution_.normal(info);
     r.tangential_restitution = restitution_.tangential(info);
