@@ -354,7 +354,8 @@ TEST_CASE("spots are counted where the model reads the count or the records want
     for (const bool record : {true, false}) {
       CAPTURE(table);
       CAPTURE(record);
-      auto settings = cube_settings(0.2 * rayleigh_time_step(shot_radius, Material<double>::steel()));
+      const double dt = 0.2 * rayleigh_time_step(shot_radius, Material<double>::steel());
+      auto settings = cube_settings(dt);
       settings.shot_limit = shots.size();
       settings.record_spot_counts = record;
       Simulation sim(settings, HertzExact{}, TableOrFixed{table}, NoPairs{},
@@ -362,7 +363,8 @@ TEST_CASE("spots are counted where the model reads the count or the records want
       REQUIRE(sim.run({}) == StopReason::drained);
       auto log = sim.observer<ImpactLog<double>>().records();
       REQUIRE(log.size() == shots.size());
-      std::sort(log.begin(), log.end(), [](const auto& a, const auto& b) { return a.time < b.time; });
+      std::sort(log.begin(), log.end(),
+                [](const auto& a, const auto& b) { return a.time < b.time; });
       const bool counted = table || record;
       CHECK(sim.spot_counter().size() == (counted ? shots.size() : 0));
       for (std::size_t k = 0; k < log.size(); ++k) {

@@ -1228,7 +1228,7 @@ private:
 
   /// Whether impacts are counted at their spots (with a model that needs_spot_count): always,
   /// unless the model says at run time that it reads no count and the records want none.
-  bool spots_wanted() const noexcept {
+  bool spots_wanted() const {
     if constexpr (requires { restitution_.reads_spot_count(); })
       return settings_.record_spot_counts || bool(restitution_.reads_spot_count());
     else
