@@ -210,7 +210,7 @@ TEST_CASE("a map computes the nodes its queries need, and answers alike in any o
     const auto one = RestitutionMap::create<HertzNormal>(false, steps);
     CHECK(one->impacts_computed() == 0);
     (void)one->alpha(0.4);
-    CHECK(one->impacts_computed() * 5 < all_nodes);  // 22 of 186, 94 of 992 (2026-12-25)
+    CHECK(one->impacts_computed() * 5 < all_nodes);  // 19 of 186, 80 of 992 (2026-12-25)
 
     // A fresh map's first answer has the bits of the whole map's, wherever it falls.
     for (double e = 0.98; e > 0.01; e *= 0.9) {
