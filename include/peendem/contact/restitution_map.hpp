@@ -256,8 +256,8 @@ double continuous_rebound(double alpha, bool no_tension, double* duration_out = 
 /// coarse ones (bisection wherever ln e changes by more than a set step: e(alpha) steepens
 /// without bound where the damping approaches the value at which the rebound vanishes) come
 /// when a query falls in that interval or next to it. A scene with one or two CoRs computes a
-/// few dozen impacts instead of the whole table's hundreds (Hertz with tension: ~190 in
-/// continuous time, ~700 for a resolved contact's map). Every node is a function of its
+/// few dozen impacts instead of the whole table's hundreds (Hertz with tension: 186 in
+/// continuous time, 992 for a resolved contact's map at 64 steps). Every node is a function of its
 /// interval's ends alone, so what a query returns does not depend on the queries before it.
 /// Queries are thread-safe; one whose interval is ready takes no lock.
 class RestitutionMap {
