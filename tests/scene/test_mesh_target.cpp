@@ -1,7 +1,8 @@
 // A triangle mesh as the scene's target (TargetGeometry's MeshTarget): a cube given as 12
 // triangles takes the same impacts as the analytic Box (both sampled by dt), with fixed and
-// multi-rate stepping; a shot thrown into a concave corner touches both faces at once and
-// leaves with both velocity components reversed.
+// multi-rate stepping, and a flat square as 2 triangles those of the Rectangle; a shot thrown
+// into a concave corner touches both faces at once and leaves with both velocity components
+// reversed.
 #include <doctest/doctest.h>
 
 #include <array>
@@ -16,9 +17,11 @@
 #include "peendem/restitution/fixed.hpp"
 #include "peendem/scene/simulation.hpp"
 #include "peendem/spatial/no_pairs.hpp"
+#include "support/box_mesh.hpp"
 #include "support/scene_shots.hpp"
 
 using namespace peendem;
+using peendem_test::box_mesh;
 using peendem_test::shot_at;
 using peendem_test::shot_radius;
 using V3 = Eigen::Vector3d;
@@ -31,26 +34,6 @@ constexpr std::size_t shots = 10;
 #else
 constexpr std::size_t shots = 120;
 #endif
-
-/// The box [lo, hi] as 12 outward-facing triangles.
-TriangleMesh<double> box_mesh(const V3& lo, const V3& hi) {
-  std::vector<V3> v;
-  for (int k = 0; k < 8; ++k)
-    v.emplace_back(k & 1 ? hi.x() : lo.x(), k & 2 ? hi.y() : lo.y(), k & 4 ? hi.z() : lo.z());
-  // Faces by corner indices (bit 0 = x, 1 = y, 2 = z), counter-clockwise seen from outside.
-  const std::array<std::array<std::uint32_t, 4>, 6> faces = {{{0, 2, 3, 1},  // -z
-                                                              {4, 5, 7, 6},  // +z
-                                                              {0, 1, 5, 4},  // -y
-                                                              {2, 6, 7, 3},  // +y
-                                                              {0, 4, 6, 2},  // -x
-                                                              {1, 3, 7, 5}}};
-  std::vector<Tri> t;
-  for (const auto& f : faces) {
-    t.push_back({f[0], f[1], f[2]});
-    t.push_back({f[0], f[2], f[3]});
-  }
-  return TriangleMesh<double>(std::move(v), std::move(t));
-}
 
 std::map<std::uint64_t, TargetImpact<double>> stream(TargetGeometry<double> target, int substeps) {
   auto p = paper_nozzle_parameters<double>(100.0, 60.0);
@@ -72,6 +55,21 @@ std::map<std::uint64_t, TargetImpact<double>> stream(TargetGeometry<double> targ
   return by_id;
 }
 
+/// Every shot's impact on the mesh is the one it made on the analytic wall: the same step,
+/// point and rebound, to rounding.
+void check_same_impacts(const std::map<std::uint64_t, TargetImpact<double>>& wall,
+                        const std::map<std::uint64_t, TargetImpact<double>>& mesh) {
+  REQUIRE(wall.size() == shots);
+  REQUIRE(mesh.size() == wall.size());
+  for (const auto& [id, b] : wall) {
+    const auto& m = mesh.at(id);
+    CHECK(m.time == b.time);
+    CHECK((m.point - b.point).norm() <= 1e-12);
+    CHECK((m.rebound_velocity - b.rebound_velocity).norm() <= 1e-9 * b.impact_speed);
+    CHECK(m.peak_normal_force == doctest::Approx(b.peak_normal_force).epsilon(1e-9).scale(0));
+  }
+}
+
 }  // namespace
 
 TEST_CASE("a cube as 12 triangles takes the same impacts as the analytic Box") {
@@ -80,15 +78,22 @@ TEST_CASE("a cube as 12 triangles takes the same impacts as the analytic Box") {
     CAPTURE(substeps);
     const auto box = stream(Box<double>(lo, hi), substeps);
     const auto mesh = stream(MeshTarget<double>(box_mesh(lo, hi)), substeps);
-    REQUIRE(box.size() == shots);
-    REQUIRE(mesh.size() == box.size());
-    for (const auto& [id, b] : box) {
-      const auto& m = mesh.at(id);
-      CHECK(m.time == b.time);
-      CHECK((m.point - b.point).norm() <= 1e-12);
-      CHECK((m.rebound_velocity - b.rebound_velocity).norm() <= 1e-9 * b.impact_speed);
-      CHECK(m.peak_normal_force == doctest::Approx(b.peak_normal_force).epsilon(1e-9).scale(0));
-    }
+    check_same_impacts(box, mesh);
+  }
+}
+
+TEST_CASE("a flat square as 2 triangles takes the same impacts as the analytic Rectangle") {
+  // A part without thickness: its bounding box is flat, and the scene's test of which shots
+  // are near it (the Box that holds the mesh, Simulation::enclosing_box) must still hold it.
+  const double l = 15e-3;
+  const std::vector<V3> v = {V3(-l, -l, 0), V3(l, -l, 0), V3(l, l, 0), V3(-l, l, 0)};
+  const std::vector<Tri> t = {{0, 1, 2}, {0, 2, 3}};  // normal +z
+  for (int substeps : {0, 16}) {
+    CAPTURE(substeps);
+    const auto face =
+        stream(Rectangle<double>(V3::Zero(), V3::UnitZ(), V3::UnitX(), l, l), substeps);
+    const auto mesh = stream(MeshTarget<double>(TriangleMesh<double>(v, t)), substeps);
+    check_same_impacts(face, mesh);
   }
 }
 

@@ -24,6 +24,7 @@
 #include "peendem/scene/simulation.hpp"
 #include "peendem/spatial/cell_list.hpp"
 #include "peendem/spatial/no_pairs.hpp"
+#include "support/box_mesh.hpp"
 #include "support/scene_shots.hpp"
 
 using namespace peendem;
@@ -523,11 +524,12 @@ TEST_CASE("quiet shots: a shot shots_to_check() leaves out only drifted, in the 
   // dt times that velocity, and be inside the domain with an exact gap to the target beyond
   // the contact test's reach (2 dt |v|); most steps must have the list. A narrow jet at 75
   // degrees (shot-shot contacts too), on each analytic wall, at a fixed step (multi-rate
-  // stepping gives no list).
+  // stepping gives no list), and on the cube as a triangle mesh (its shots listed as for the
+  // Box that holds it; the exact gap is then the mesh's own, to its bounding box).
+  const V3 lo(-15e-3, -15e-3, -30e-3), hi(15e-3, 15e-3, 0);
   const std::vector<TargetGeometry<double>> targets = {
-      Rectangle<double>(V3::Zero(), V3::UnitZ(), V3::UnitX(), 15e-3, 15e-3),
-      Box<double>(V3(-15e-3, -15e-3, -30e-3), V3(15e-3, 15e-3, 0)),
-      Plane<double>(V3::Zero(), V3::UnitZ())};
+      Rectangle<double>(V3::Zero(), V3::UnitZ(), V3::UnitX(), 15e-3, 15e-3), Box<double>(lo, hi),
+      Plane<double>(V3::Zero(), V3::UnitZ()), MeshTarget<double>(peendem_test::box_mesh(lo, hi))};
   for (std::size_t t = 0; t < targets.size(); ++t)
     for (const int substeps : {0, 16}) {
       CAPTURE(t);

@@ -34,7 +34,7 @@
 // kinetic energy once per check_every_steps steps. The loops are branch-free; only a failing
 // check searches for the shot to name. Cost in the paper's scene: benchmarks/soak/RESULTS.md.
 // When the scene lists the shots a step may have changed (Simulation::shots_to_check(): no
-// gravity, an analytic wall), FiniteStateGuard and TunnellingGuard check only those: every
+// gravity, a fixed step), FiniteStateGuard and TunnellingGuard check only those: every
 // other shot kept the velocity with which it passed an earlier step and drifted, inside the
 // domain, far from the target. That relies on the guard seeing every step, as the scene's
 // observer does. A shot that fails a check is always listed; a listed shot gets the exact

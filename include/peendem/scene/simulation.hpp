@@ -14,9 +14,9 @@
 //   domain -> update pairs -> evaluate forces with the half-step velocities -> end finished
 //   contact episodes (observers) -> kick dt/2.
 // Emitted shots enter at the end of the drift, advanced ballistically by the emitter.
-// Without gravity only the shots a contact pushed are kicked, and at a fixed step with an
-// analytic wall only the shots that could be near the wall or the domain's bounds are tested
-// (quiet shots, list_near_wall); the guards then check only those and the pushed ones
+// Without gravity only the shots a contact pushed are kicked, and at a fixed step only the
+// shots that could be near the target (a mesh: the Box that holds it) or the domain's bounds
+// are tested (quiet shots, list_near_wall); the guards then check only those and the pushed ones
 // (shots_to_check()). Both give what a pass over every shot gives, to the bit. The pair list
 // then also gets a bound on each step's travel (update_pairs), so it measures the shots' moves
 // about once per rebuild rather than at every step, with the same rebuilds.
@@ -275,6 +275,8 @@ public:
     }
     settings.multi_rate.validate();
     if constexpr (counts_spots) spots_ = SpotCounter<T>(settings.influence_radius);
+    if (const auto* mesh = std::get_if<MeshTarget<T>>(&settings_.target))
+      mesh_box_ = enclosing_box(mesh->mesh());
     has_gravity_ = settings.gravity.squaredNorm() > T(0);
     if constexpr (pairs_take_travel) {
       T scale = T(0);
@@ -444,8 +446,8 @@ public:
   /// and it is inside the domain and farther from the target than that step's contact test
   /// looks (so neither touching nor behind it). The run-time guards, called after every step,
   /// check only these shots when the list is there: the others passed every check earlier.
-  /// Known after a fine step without gravity or multi-rate stepping, with an analytic wall
-  /// (Box, Plane, Rectangle) as the target, from the second step on.
+  /// Known after a fine step without gravity or multi-rate stepping, from the second step on
+  /// (any target: a mesh is tested as the Box that holds it).
   [[nodiscard]] const std::vector<std::uint32_t>* shots_to_check() const noexcept {
     return checked_step_ == steps_ && quiet_stamp_ == store_.changes() ? &checked_ : nullptr;
   }
@@ -904,7 +906,8 @@ private:
   /// from below on the gap (exact for Box and Plane, the signed distance for a Rectangle, which
   /// a point beyond its border only exceeds), |v| bounded by |vx| + |vy| + |vz|, and a relative
   /// margin of 1024 eps that dwarfs the few-eps rounding of either computation; a NaN lists
-  /// the shot. Other walls list every shot. One pass of xsimd batches (the tail as scalars,
+  /// the shot (a mesh target is listed as the Box that holds it, mesh_box_). Other walls list
+  /// every shot. One pass of xsimd batches (the tail as scalars,
   /// the same formula) sets a flag (1 or 0, as a T) per shot, a second collects the set flags,
   /// skipping groups of eight that are all zero (most shots are far). Written as plain loops,
   /// GCC 12 kept the selects as branches and did not vectorise the pass for AVX2.
@@ -1098,7 +1101,8 @@ private:
     return steps;
   }
 
-  /// This step's shots near an analytic wall, ascending (target_contacts).
+  /// This step's shots near the target, ascending (target_contacts; for a mesh, near the Box
+  /// that holds it).
   [[nodiscard]] std::span<const std::uint32_t> near_wall() const noexcept {
     return {near_wall_.data(), near_count_};
   }
@@ -1167,11 +1171,15 @@ private:
     checked_step_ = steps_;
   }
 
-  /// A mesh target: every contact of each shot near the part, sampled by dt.
+  /// A mesh target: every contact of each shot near the part, sampled by dt. The shots are
+  /// listed as for the Box that holds the part (mesh_box_, list_near_wall, with its quiet
+  /// shots); the mesh's own test (the gap to its bounding box) then picks the ones to look at,
+  /// in the same ascending order as a pass over every shot.
   void target_contacts(const MeshTarget<T>& target) {
-    const std::size_t n = store_.size();
     const T dt = settings_.time_step;
-    for (std::size_t i = 0; i < n; ++i) {
+    const std::size_t listed = list_near_wall(*mesh_box_);
+    for (std::size_t k = 0; k < listed; ++k) {
+      const std::uint32_t i = near_wall_[k];
       const T radius = store_.radius(i);
       const Vector3 centre = store_.position[i];
       if (target.gap(centre, radius) > T(2) * dt * store_.velocity[i].norm()) continue;
@@ -1219,6 +1227,18 @@ private:
     e.coefficients = law_.coefficients(target_pair(i), double(r.normal_restitution),
                                        double(r.tangential_restitution),
                                        double(settings_.shot_target_friction), 0);
+  }
+
+  /// A Box that holds a mesh target: its bounding box grown by a relative 1e-9 of its size and
+  /// place (64 eps for float), so that a flat part makes a box too. A point's gap to it is at
+  /// most its gap to the mesh's bounding box, so what list_near_wall and quiet_steps find far
+  /// from it the mesh's own test finds far too.
+  static Box<T> enclosing_box(const TriangleMesh<T>& mesh) {
+    const Vector3 lo = mesh.min_corner(), hi = mesh.max_corner();
+    const T scale = (hi - lo).maxCoeff() + lo.cwiseAbs().maxCoeff() + hi.cwiseAbs().maxCoeff();
+    const T relative = std::max(T(1e-9), T(64) * std::numeric_limits<T>::epsilon());
+    const T grow = std::max(relative * scale, std::numeric_limits<T>::min());
+    return Box<T>(Vector3(lo.array() - grow), Vector3(hi.array() + grow));
   }
 
   PairProperties<T> target_pair(std::size_t i) const {
@@ -2320,9 +2340,10 @@ private:
   std::vector<std::uint32_t> candidates_;
   std::vector<unsigned char> crowded_;
   std::vector<WallContact<T>> wall_contacts_;  ///< of the shots in near_wall_ only
-  std::vector<std::uint32_t> near_wall_;       ///< shots near an analytic wall (near_wall())
+  std::vector<std::uint32_t> near_wall_;       ///< shots near the target (near_wall())
   std::size_t near_count_ = 0;                 ///< how many of near_wall_ are this step's
   std::vector<T> near_flag_;                   ///< list_near_wall's flags (1 or 0)
+  std::optional<Box<T>> mesh_box_;             ///< a mesh target's enclosing_box
   std::size_t resolved_impacts_ = 0, aborted_resolved_ = 0;
   [[no_unique_address]] pair_contact_storage shot_{};
   std::vector<TargetKey> ended_target_;
