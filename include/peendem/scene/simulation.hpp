@@ -907,10 +907,10 @@ private:
   /// a point beyond its border only exceeds), |v| bounded by |vx| + |vy| + |vz|, and a relative
   /// margin of 1024 eps that dwarfs the few-eps rounding of either computation; a NaN lists
   /// the shot (a mesh target is listed as the Box that holds it, mesh_box_). Other walls list
-  /// every shot. One pass of xsimd batches (the tail as scalars,
-  /// the same formula) sets a flag (1 or 0, as a T) per shot, a second collects the set flags,
-  /// skipping groups of eight that are all zero (most shots are far). Written as plain loops,
-  /// GCC 12 kept the selects as branches and did not vectorise the pass for AVX2.
+  /// every shot. One pass of xsimd batches (the tail as scalars, the same formula) sets a flag
+  /// (1 or 0, as a T) per shot, a second collects the set flags, skipping groups of eight that
+  /// are all zero (most shots are far). Written as plain loops, GCC 12 kept the selects as
+  /// branches and did not vectorise the pass for AVX2.
   ///
   /// Quiet shots: without gravity the shots no contact pushed fly straight at a constant
   /// velocity, so a shot this test finds far stays far, and inside the domain, for as many
