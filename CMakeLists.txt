@@ -52,6 +52,15 @@ endif()
 if(PEENDEM_SANITIZE)
   target_compile_definitions(peendem_project_options INTERFACE PEENDEM_SANITIZE=1)
 endif()
+# OpenMP lets a scene split its passes over SceneSettings::threads (core/threads.hpp). Never
+# forced on consumers of the INTERFACE target: they link OpenMP::OpenMP_CXX themselves.
+option(PEENDEM_OPENMP "Build peendem's own programs with OpenMP where the compiler has it" ON)
+if(PEENDEM_OPENMP)
+  find_package(OpenMP COMPONENTS CXX)
+  if(OpenMP_CXX_FOUND)
+    target_link_libraries(peendem_project_options INTERFACE OpenMP::OpenMP_CXX)
+  endif()
+endif()
 
 option(PEENDEM_KERNEL_DISPATCH "Also build peendem's pair kernels for several x86 archs, dispatched at run time (tests, benchmarks)" OFF)
 include(cmake/peendemDispatch.cmake)

@@ -27,13 +27,17 @@
 // Usage: scaling [--time-ms 1] [--factors 1,10,100] [--bed 1000,10000,100000]
 //                [--bed-steps 200] [--repeats 1] [--skin 5e-4]
 //                [--bed-skin 5e-5]
-//                [--contacts resolved,dt,mr16]
+//                [--contacts resolved,dt,mr16] [--threads 1]
 //   --contacts: resolved = shot-target contacts resolved from the touch (64 steps per contact),
 //   dt = sampled by the step, mrN = resolved plus multi-rate stepping with N fine steps per
 //   macro step (SceneSettings::multi_rate).
 //   --factors ''  or  --bed ''  skips that part.
+//   --threads N: SceneSettings::threads for every run (N > 1 needs a build with OpenMP). The
+//   tables then add wall seconds, and every row ends with a hash of the final state (every
+//   shot's id, position and velocity, bit for bit), which must not depend on N.
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <ctime>
@@ -58,6 +62,34 @@ double cpu_seconds() {
   clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
   return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
 }
+double wall_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_MONOTONIC, &t);
+  return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
+}
+
+int threads = 1;  ///< --threads: SceneSettings::threads of every run
+
+/// FNV-1a over every shot's id and the bits of its position and velocity, in store order.
+template <class Sim>
+std::uint64_t state_hash(const Sim& sim) {
+  std::uint64_t h = 0xcbf29ce484222325ULL;
+  const auto mix = [&](const void* data, std::size_t bytes) {
+    const auto* b = static_cast<const unsigned char*>(data);
+    for (std::size_t k = 0; k < bytes; ++k) h = (h ^ b[k]) * 0x100000001b3ULL;
+  };
+  const auto& store = sim.particles();
+  for (std::size_t i = 0; i < store.size(); ++i) {
+    const auto id = store.id(i);
+    mix(&id, sizeof id);
+    for (int c = 0; c < 3; ++c) {
+      const double x = store.position[i][c], v = store.velocity[i][c];
+      mix(&x, sizeof x);
+      mix(&v, sizeof v);
+    }
+  }
+  return h;
+}
 
 std::vector<double> parse_list(const std::string& text) {
   std::vector<double> values;
@@ -81,12 +113,14 @@ template <class T>
 void apply_mode(SceneSettings<T>& s, const Mode& mode) {
   s.resolved_steps_per_contact = mode.resolved_steps;
   s.multi_rate.substeps = mode.substeps;
+  s.threads = threads;
 }
 
 struct Measure {
-  double cpu_s = 0, particle_steps = 0, steps = 0, peak_in_flight = 0, rebuilds = 0;
+  double cpu_s = 0, wall_s = 0, particle_steps = 0, steps = 0, peak_in_flight = 0, rebuilds = 0;
   double pairs_per_particle = 0, touching_pairs = 0, plane_contacts = 0, fine_particle_steps = 0;
   std::size_t emitted = 0, deferred = 0, waited = 0, shot_target = 0, shot_shot = 0;
+  std::uint64_t hash = 0;
   [[nodiscard]] double ns_per_particle_step() const { return 1e9 * cpu_s / particle_steps; }
 };
 
@@ -123,7 +157,7 @@ Measure run_flow(double factor, const Mode& mode, double simulated_s, double ski
   stop.simulated_time = simulated_s;
   std::size_t peak = 0;
   double contacts_sampled = 0, shots_sampled = 0;
-  const double start = cpu_seconds();
+  const double start = cpu_seconds(), wall_start = wall_seconds();
   sim.run(stop, [&](const auto& m) {
     const std::size_t present = m.shots_in_flight();
     peak = std::max(peak, present);
@@ -132,6 +166,8 @@ Measure run_flow(double factor, const Mode& mode, double simulated_s, double ski
   });
   Measure r;
   r.cpu_s = cpu_seconds() - start;
+  r.wall_s = wall_seconds() - wall_start;
+  r.hash = state_hash(sim);
   r.particle_steps = double(sim.particle_steps());
   r.fine_particle_steps = double(sim.fine_particle_steps());
   r.steps = double(sim.steps());
@@ -204,13 +240,15 @@ Measure run_bed(std::size_t n, const Mode& mode, std::uint64_t steps, double ski
   // run() counts macro steps
   stop.steps = mode.substeps ? std::max<std::uint64_t>(1, steps / mode.substeps) : steps;
   double contacts_sampled = 0, shots_sampled = 0;
-  const double start = cpu_seconds();
+  const double start = cpu_seconds(), wall_start = wall_seconds();
   sim.run(stop, [&](const auto& m) {
     contacts_sampled += double(m.open_shot_contacts());
     shots_sampled += double(m.shots_in_flight());
   });
   Measure r;
   r.cpu_s = cpu_seconds() - start;
+  r.wall_s = wall_seconds() - wall_start;
+  r.hash = state_hash(sim);
   r.particle_steps = double(sim.particle_steps());
   r.fine_particle_steps = double(sim.fine_particle_steps());
   r.steps = double(sim.steps());
@@ -244,6 +282,7 @@ int main(int argc, char** argv) {
     else if (key == "--skin") skin = std::atof(value.c_str());
     else if (key == "--bed-skin") bed_skin = std::atof(value.c_str());
     else if (key == "--contacts") contacts = value;
+    else if (key == "--threads") threads = std::atoi(value.c_str());
     else {
       std::fprintf(stderr, "scaling: unknown flag %s\n", key.c_str());
       return 2;
@@ -272,11 +311,12 @@ int main(int argc, char** argv) {
   const auto factors = parse_list(factors_text);
   if (!factors.empty()) {
     std::printf("# (a) paper scene at 90 deg, mass flow x factor, %g ms simulated, dt = 0.2 T_R, "
-                "skin %g m; CPU time, median of %d\n",
-                time_ms, skin, repeats);
-    std::printf("%-7s %-9s %8s %8s %7s %9s %6s %8s %9s %6s %10s %8s %9s %7s %8s\n", "flow_x",
-                "contacts", "emitted", "deferred", "waited", "in_flight", "peak", "cpu_s",
-                "ns/pstep", "fine", "rebuild/st", "pairs/p", "touching/p", "s-t", "s-s");
+                "skin %g m; CPU time, median of %d; threads %d\n",
+                time_ms, skin, repeats, threads);
+    std::printf("%-7s %-9s %8s %8s %7s %9s %6s %8s %9s %6s %10s %8s %9s %7s %8s %8s %16s\n",
+                "flow_x", "contacts", "emitted", "deferred", "waited", "in_flight", "peak",
+                "cpu_s", "ns/pstep", "fine", "rebuild/st", "pairs/p", "touching/p", "s-t", "s-s",
+                "wall_s", "state_hash");
     for (const double f : factors)
       for (const Mode& mode : modes) {
         std::vector<Measure> runs;
@@ -292,12 +332,13 @@ int main(int argc, char** argv) {
         // that took the fine step (1 without multi-rate stepping); touching/p: open contacts
         // (shot-shot and shot-target) per shot, sampled after each (macro) step.
         std::printf("%-7g %-9s %8zu %8zu %7zu %9.1f %6.0f %8.3f %9.2f %6.3f %10.4f %8.2f %9.4f "
-                    "%7zu %8zu\n",
+                    "%7zu %8zu %8.3f %016llx\n",
                     f, mode.label().c_str(), r.emitted, r.deferred, r.waited,
                     r.particle_steps / r.steps,
                     r.peak_in_flight, r.cpu_s, r.ns_per_particle_step(),
                     r.fine_particle_steps / r.particle_steps, r.rebuilds / r.steps,
-                    r.pairs_per_particle, r.touching_pairs, r.shot_target, r.shot_shot);
+                    r.pairs_per_particle, r.touching_pairs, r.shot_target, r.shot_shot, r.wall_s,
+                    static_cast<unsigned long long>(r.hash));
         std::fflush(stdout);
       }
   }
@@ -306,12 +347,13 @@ int main(int argc, char** argv) {
     using BedSim = Simulation<double, HertzMindlinExact, FixedRestitution<double>,
                               HashedCellList<double>, ShotList<double>, CollisionCounter>;
     std::printf("# (b) dense bed on the plane z = 0, %llu steps, dt = 0.2 T_R, skin %g m, "
-                "gravity; CPU time, median of %d; one shot-shot contact episode = %zu B\n",
+                "gravity; CPU time, median of %d; one shot-shot contact episode = %zu B; "
+                "threads %d\n",
                 static_cast<unsigned long long>(bed_steps), bed_skin, repeats,
-                sizeof(BedSim::PairEpisode));
-    std::printf("%-8s %-9s %8s %9s %10s %8s %8s %10s %8s %9s\n", "shots", "contacts", "cpu_s",
-                "ns/pstep", "ns/contact", "rebuilds", "pairs/p", "touching/p", "on_plane",
-                "s-s_ended");
+                sizeof(BedSim::PairEpisode), threads);
+    std::printf("%-8s %-9s %8s %9s %10s %8s %8s %10s %8s %9s %8s %16s\n", "shots", "contacts",
+                "cpu_s", "ns/pstep", "ns/contact", "rebuilds", "pairs/p", "touching/p",
+                "on_plane", "s-s_ended", "wall_s", "state_hash");
     for (const double nd : beds)
       for (const Mode& mode : modes) {
         const std::size_t n = std::size_t(nd);
@@ -324,10 +366,12 @@ int main(int argc, char** argv) {
         }
         const Measure r = median(runs);
         // ns/contact: CPU time per open shot-shot contact per step.
-        std::printf("%-8zu %-9s %8.3f %9.2f %10.2f %8.0f %8.2f %10.3f %8.0f %9zu\n", n,
-                    mode.label().c_str(), r.cpu_s, r.ns_per_particle_step(),
+        std::printf("%-8zu %-9s %8.3f %9.2f %10.2f %8.0f %8.2f %10.3f %8.0f %9zu %8.3f "
+                    "%016llx\n",
+                    n, mode.label().c_str(), r.cpu_s, r.ns_per_particle_step(),
                     r.ns_per_particle_step() / r.touching_pairs, r.rebuilds, r.pairs_per_particle,
-                    r.touching_pairs, r.plane_contacts, r.shot_shot);
+                    r.touching_pairs, r.plane_contacts, r.shot_shot, r.wall_s,
+                    static_cast<unsigned long long>(r.hash));
         std::fflush(stdout);
       }
   }

@@ -69,6 +69,7 @@
 #include "peendem/core/lanes.hpp"
 #include "peendem/core/material.hpp"
 #include "peendem/core/particles.hpp"
+#include "peendem/core/threads.hpp"
 #include "peendem/emit/emitter.hpp"
 #include "peendem/geometry/mesh.hpp"
 #include "peendem/geometry/walls.hpp"
@@ -120,6 +121,10 @@ struct SceneSettings {
   /// macro step of substeps * time_step fly it in one exact ballistic step; the others take
   /// the fine steps. Off (substeps = 0) by default.
   MultiRate<T> multi_rate{};
+  /// Threads for the passes over shot-shot contacts and over all shots (core/threads.hpp):
+  /// 1 .. 1024, above 1 only in a build with OpenMP. Results are bit-identical for any count;
+  /// only scenes with thousands of contacts or shots gain (benchmarks/scaling).
+  int threads = 1;
 };
 
 /// Kinetic-energy ledger of the scene (J); see the header comment.
@@ -274,6 +279,7 @@ public:
                                              detail::format_value(settings.domain_upper[c]));
     }
     settings.multi_rate.validate();
+    require_threads("threads", settings.threads);
     if constexpr (counts_spots) spots_ = SpotCounter<T>(settings.influence_radius);
     if (const auto* mesh = std::get_if<MeshTarget<T>>(&settings_.target))
       mesh_box_ = enclosing_box(mesh->mesh());
@@ -509,51 +515,72 @@ private:
   }
 
 
+  /// Shot i's velocity and angular velocity half-way through a kick by h: the ones a contact's
+  /// and gravity's work over the kick is booked with.
+  Vector3 half_kicked_velocity(std::uint32_t i, T h) const noexcept {
+    return Vector3(store_.velocity[i] + (h / (T(2) * store_.mass(i))) * store_.force[i]);
+  }
+  Vector3 half_kicked_spin(std::uint32_t i, T h) const noexcept {
+    return Vector3(store_.angular_velocity[i] +
+                   (h * store_.inverse_inertia(i) / T(2)) * store_.torque[i]);
+  }
+
   /// Books each contact's and gravity's share of this kick's kinetic-energy change, then kicks;
   /// with `and_drift`, each shot also drifts by the step dt with its kicked velocity in the
   /// same pass (the arithmetic of kick(h) then drift(dt)).
   template <bool and_drift = false>
   void kick(T h) {
     const std::size_t n = store_.size();
-    const auto v_bar = [&](std::uint32_t i) {
-      return Vector3(store_.velocity[i] + (h / (T(2) * store_.mass(i))) * store_.force[i]);
-    };
-    const auto w_bar = [&](std::uint32_t i) {
-      return Vector3(store_.angular_velocity[i] +
-                     (h * store_.inverse_inertia(i) / T(2)) * store_.torque[i]);
-    };
+    const auto v_bar = [&](std::uint32_t i) { return half_kicked_velocity(i, h); };
+    const auto w_bar = [&](std::uint32_t i) { return half_kicked_spin(i, h); };
     for (auto& [id, e] : target_) {
       const T w = h * (e.force_i.dot(v_bar(e.index_i)) + e.torque_i.dot(w_bar(e.index_i)));
       e.work += w;
       energy_.shot_target_work += w;
     }
-    if constexpr (has_shot_shot)
-      for (auto& [key, e] : shot_) {
-        const T w = h * (e.force_i.dot(v_bar(e.index_i) - v_bar(e.index_j)) +
-                         e.torque_i.dot(w_bar(e.index_i)) + e.torque_j.dot(w_bar(e.index_j)));
-        e.work += w;
-        energy_.shot_shot_work += w;
+    if constexpr (has_shot_shot) {
+      // Each episode's share over threads, their sum in episode order (core/threads.hpp).
+      const std::size_t episodes = shot_.size();
+      if (episodes > 0) {
+        grow_to(episode_work_, episodes);
+        for_chunks(settings_.threads, episodes, 2048,
+                   [this, h](std::size_t begin, std::size_t end) { episode_work_in(begin, end, h); });
+        for (std::size_t k = 0; k < episodes; ++k) energy_.shot_shot_work += h * episode_work_[k];
       }
+    }
     if (has_gravity_) {
       T w = T(0);
       for (std::size_t i = 0; i < n; ++i)
         w += store_.mass(i) * settings_.gravity.dot(v_bar(std::uint32_t(i)));
       energy_.gravity_work += h * w;
     }
-    // One pass over all six arrays: h / m and h I^-1 once per shot (the values each
-    // component's update used before), the three components then updated in turn. The arrays
-    // are distinct allocations; the pragma spares the compiler's 14-pointer overlap test,
-    // which it gives up on (the loop would stay scalar).
-    T *vx = store_.velocity.x(), *vy = store_.velocity.y(), *vz = store_.velocity.z();
-    T *wx = store_.angular_velocity.x(), *wy = store_.angular_velocity.y(),
-      *wz = store_.angular_velocity.z();
-    const T *fx = store_.force.x(), *fy = store_.force.y(), *fz = store_.force.z();
-    const T *tx = store_.torque.x(), *ty = store_.torque.y(), *tz = store_.torque.z();
-    const T* m = store_.mass();
-    const T* inv_i = store_.inverse_inertia();
-    T *x = store_.position.x(), *y = store_.position.y(), *z = store_.position.z();
-    const T dt = settings_.time_step;
-    const auto kick_shot = [&](std::size_t i) {
+    const KickArrays a(store_);
+    if (sparse_forces()) {
+      // Every other shot's force and torque are zero: its kick would add zeros. The same
+      // arithmetic on the pushed shots, then the drift of all of them with their new velocity
+      // (no gravity here: the free flight's x += dt v).
+      for (const std::uint32_t i : forced_) a.kick(i, h);
+      for (const std::uint32_t i : forced_) note_speed(i);
+      if constexpr (and_drift) fly_ballistically(store_, settings_.time_step);
+      return;
+    }
+    forget_speed_bound();
+    for_chunks(settings_.threads, n, 4096, [this, h](std::size_t begin, std::size_t end) {
+      kick_shots_in<and_drift>(begin, end, h);
+    });
+  }
+
+  /// The arrays of the kick: h / m and h I^-1 once per shot (the values each component's
+  /// update used before), the three components then updated in turn.
+  struct KickArrays {
+    T *vx, *vy, *vz, *wx, *wy, *wz;
+    const T *fx, *fy, *fz, *tx, *ty, *tz, *m, *inv_i;
+    explicit KickArrays(ParticleStore<T>& s) noexcept
+        : vx(s.velocity.x()), vy(s.velocity.y()), vz(s.velocity.z()),
+          wx(s.angular_velocity.x()), wy(s.angular_velocity.y()), wz(s.angular_velocity.z()),
+          fx(s.force.x()), fy(s.force.y()), fz(s.force.z()), tx(s.torque.x()),
+          ty(s.torque.y()), tz(s.torque.z()), m(s.mass()), inv_i(s.inverse_inertia()) {}
+    void kick(std::size_t i, T h) const noexcept {
       const T h_over_m = h / m[i], h_inv_i = h * inv_i[i];
       vx[i] += h_over_m * fx[i];
       vy[i] += h_over_m * fy[i];
@@ -561,25 +588,40 @@ private:
       wx[i] += h_inv_i * tx[i];
       wy[i] += h_inv_i * ty[i];
       wz[i] += h_inv_i * tz[i];
-    };
-    if (sparse_forces()) {
-      // Every other shot's force and torque are zero: its kick would add zeros. The same
-      // arithmetic on the pushed shots, then the drift of all of them with their new velocity
-      // (no gravity here: the free flight's x += dt v).
-      for (const std::uint32_t i : forced_) kick_shot(i);
-      for (const std::uint32_t i : forced_) note_speed(i);
-      if constexpr (and_drift) fly_ballistically(store_, dt);
-      return;
     }
-    forget_speed_bound();
+  };
+  /// The kick of the shots [begin, end) by h, with and_drift their drift by dt in the same
+  /// pass: one pass over the arrays (core/threads.hpp: one compiled copy for any thread count).
+  template <bool and_drift>
+  PEENDEM_NOINLINE void kick_shots_in(std::size_t begin, std::size_t end, T h) noexcept {
+    const KickArrays a(store_);
+    T *x = store_.position.x(), *y = store_.position.y(), *z = store_.position.z();
+    const T dt = settings_.time_step;
+    // The arrays are distinct allocations; the pragma spares the compiler's 14-pointer overlap
+    // test, which it gives up on (the loop would stay scalar).
 #if defined(__clang__)
 #pragma clang loop vectorize(assume_safety)
 #elif defined(__GNUC__)
 #pragma GCC ivdep
 #endif
-    for (std::size_t i = 0; i < n; ++i) {
-      kick_shot(i);
-      if constexpr (and_drift) drift_shot(x, y, z, vx, vy, vz, i, dt);
+    for (std::size_t i = begin; i < end; ++i) {
+      a.kick(i, h);
+      if constexpr (and_drift) drift_shot(x, y, z, a.vx, a.vy, a.vz, i, dt);
+    }
+  }
+  /// Each shot-shot episode [begin, end)'s share of a kick by h: its work grows by h times its
+  /// power (at the half-kicked velocities), which episode_work_ keeps for the ledger's sum.
+  PEENDEM_NOINLINE void episode_work_in(std::size_t begin, std::size_t end, T h) noexcept {
+    if constexpr (has_shot_shot) {
+      const auto v_bar = [&](std::uint32_t i) { return half_kicked_velocity(i, h); };
+      const auto w_bar = [&](std::uint32_t i) { return half_kicked_spin(i, h); };
+      for (std::size_t k = begin; k < end; ++k) {
+        auto& e = (shot_.begin() + k)->second;
+        const T power = e.force_i.dot(v_bar(e.index_i) - v_bar(e.index_j)) +
+                        e.torque_i.dot(w_bar(e.index_i)) + e.torque_j.dot(w_bar(e.index_j));
+        e.work += h * power;
+        episode_work_[k] = power;
+      }
     }
   }
 
@@ -746,6 +788,77 @@ private:
     }
   }
 
+  /// Two touching shots' contact geometry and relative velocity at the contact point.
+  struct PairContact {
+    T overlap, arm_i, arm_j;
+    Vector3 normal, v_rel;  ///< normal from j to i; v_rel of i against j
+  };
+  PairContact pair_contact(std::uint32_t i, std::uint32_t j) const noexcept {
+    PairContact c;
+    const Vector3 d = touching_offset(i, j);
+    const T reach = store_.radius(i) + store_.radius(j);
+    const T dist = std::sqrt(d.squaredNorm());
+    c.normal = dist > T(0) ? Vector3(d / dist) : Vector3(Vector3::UnitZ());
+    c.overlap = reach - dist;
+    c.arm_i = store_.radius(i) - c.overlap / 2, c.arm_j = store_.radius(j) - c.overlap / 2;
+    const Vector3 wi = store_.angular_velocity[i], wj = store_.angular_velocity[j];
+    c.v_rel = Vector3(store_.velocity[i] - store_.velocity[j]) - (c.arm_i * wi).cross(c.normal) -
+              (c.arm_j * wj).cross(c.normal);
+    return c;
+  }
+  static constexpr std::uint32_t no_episode = ~std::uint32_t(0);
+  /// Makes v at least n long (a pass's scratch: only its first n are used).
+  template <class V>
+  static void grow_to(std::vector<V>& v, std::size_t n) {
+    if (v.size() < n) v.resize(n);
+  }
+  detail::PairIdKey pair_id_key(std::uint32_t i, std::uint32_t j) const noexcept {
+    const id_type id_i = store_.id(i), id_j = store_.id(j);
+    return {std::min(id_i, id_j), std::max(id_i, id_j)};
+  }
+  /// The force pass's step 1 for its pairs [begin, end) (touching_): each one's open episode,
+  /// or no_episode, into pair_found_. It only reads the episodes: the one after the last found
+  /// is tried first, as the episodes are kept in the order the pass meets them.
+  PEENDEM_NOINLINE void find_pair_episodes(std::size_t begin, std::size_t end) noexcept {
+    const auto view = pairs_.pairs();
+    const std::size_t size = shot_.size();
+    std::size_t next = begin;  // where it is if every pair before has an episode
+    for (std::size_t m = begin; m < end; ++m) {
+      const std::uint32_t k = touching_[m];
+      const detail::PairIdKey key = pair_id_key(view.first(k), view.second(k));
+      const std::size_t index =
+          next < size && (shot_.begin() + next)->first == key ? next : shot_.index_of(key);
+      pair_found_[m] = index < size ? std::uint32_t(index) : no_episode;
+      if (index < size) next = index + 1;
+    }
+  }
+  /// The force pass's step 2 for its pairs [begin, end) (pair_order_): each pair's law, its
+  /// force and torques kept in its episode, its overlap in pair_overlap_fraction_.
+  PEENDEM_NOINLINE void evaluate_pair_laws(std::size_t begin, std::size_t end) noexcept {
+    const T dt = settings_.time_step;
+    const auto view = pairs_.pairs();
+    for (std::size_t m = begin; m < end; ++m) {
+      PairEpisode& e = (shot_.begin() + pair_order_[m])->second;
+      const std::uint32_t i = view.first(touching_[m]), j = view.second(touching_[m]);
+      e.index_i = i;
+      e.index_j = j;
+      e.id_i = store_.id(i);
+      e.id_j = store_.id(j);
+      const PairContact c = pair_contact(i, j);
+      pair_overlap_fraction_[m] = c.overlap / std::min(store_.radius(i), store_.radius(j));
+      const auto f =
+          law_.evaluate(e.coefficients, kinematics(c.overlap, c.normal, c.v_rel), e.history, dt);
+      const Vector3 ft(f.tangential.x, f.tangential.y, f.tangential.z);
+      const Vector3 nxft = c.normal.cross(ft);
+      e.force_i = Vector3(f.total.x, f.total.y, f.total.z);
+      e.torque_i = -c.arm_i * nxft;
+      e.torque_j = -c.arm_j * nxft;
+      e.peak_normal_force = std::max(e.peak_normal_force, T(f.normal_force));
+      e.last_step = steps_;
+      ++e.steps_in_contact;
+    }
+  }
+
   void note_overlap(T fraction, id_type id) noexcept {
     if (!(fraction <= deepest_.overlap_fraction)) deepest_ = {fraction, id};  // NaN wins too
   }
@@ -764,24 +877,58 @@ private:
   /// contacts before it. Most candidates are apart: the test reads the coordinate arrays
   /// directly (the strided Map of position[i] cost ~25 instructions a candidate more).
   void list_touching_pairs() {
-    const auto view = pairs_.pairs();
-    const T* radius = store_.radius();
     touching_.clear();
-    const auto test = [&](std::size_t k) {
-      const std::uint32_t i = view.first(k), j = view.second(k);
-      const T reach = radius[i] + radius[j];
-      const bool touching = touching_offset(i, j).squaredNorm() < reach * reach;
-      if (touching) touching_.push_back(std::uint32_t(k));
-      return touching;
-    };
     // A HashedCellList names the few candidates that can touch (the others' gaps at its
-    // references, or when it last found them apart, exceed what the moves since could close).
-    if constexpr (requires { pairs_.for_each_possible_contact(store_, test); })
-      pairs_.for_each_possible_contact(store_, test);
-    else if constexpr (requires { pairs_.for_each_possible_contact(test); })
-      pairs_.for_each_possible_contact(test);
-    else
-      for (std::size_t k = 0; k < view.size(); ++k) test(k);
+    // references, or when it last found them apart, exceed what the moves since could close),
+    // over chunks of the list when there are threads (core/threads.hpp).
+    if constexpr (requires { pairs_.for_each_possible_contact_in(store_, 0, 0, [](auto) {
+                    return true;
+                  }); }) {
+      pairs_.begin_possible_contacts();
+      const std::size_t n = pairs_.pairs().size();
+      const std::size_t chunks = chunk_count(settings_.threads, n, 8192);
+      if (chunks == 1) {
+        list_touching_in(0, n, touching_);
+        return;
+      }
+      touching_parts_.resize(chunks);
+      for_numbered_chunks(settings_.threads, n, 8192,
+                          [this](std::size_t chunk, std::size_t begin, std::size_t end) {
+                            touching_parts_[chunk].clear();
+                            list_touching_in(begin, end, touching_parts_[chunk]);
+                          });
+      for (const auto& part : touching_parts_)
+        touching_.insert(touching_.end(), part.begin(), part.end());
+    } else {
+      const auto test = [this](std::size_t k) { return note_if_touching(k, touching_); };
+      if constexpr (requires { pairs_.for_each_possible_contact(test); })
+        pairs_.for_each_possible_contact(test);
+      else
+        for (std::size_t k = 0; k < pairs_.pairs().size(); ++k) test(k);
+    }
+  }
+  /// Whether candidate pair k's spheres overlap now (a NaN distance does not); appends k to
+  /// `out` if so. It reads the coordinate arrays directly (the strided Map of position[i] cost
+  /// ~25 instructions a candidate more).
+  bool note_if_touching(std::size_t k, std::vector<std::uint32_t>& out) const {
+    const auto view = pairs_.pairs();
+    const std::uint32_t i = view.first(k), j = view.second(k);
+    const T reach = store_.radius(i) + store_.radius(j);
+    const bool touching = touching_offset(i, j).squaredNorm() < reach * reach;
+    if (touching) out.push_back(std::uint32_t(k));
+    return touching;
+  }
+  /// list_touching_pairs over the HashedCellList's candidates [begin, end), appended to `out`
+  /// (only an allocation failure could throw, which would end the program in a parallel pass).
+  PEENDEM_NOINLINE void list_touching_in(std::size_t begin, std::size_t end,
+                                         std::vector<std::uint32_t>& out) {
+    if constexpr (has_shot_shot) {
+      if constexpr (requires { pairs_.for_each_possible_contact_in(store_, 0, 0, [](auto) {
+                      return true;
+                    }); })
+        pairs_.for_each_possible_contact_in(
+            store_, begin, end, [&](std::size_t k) { return note_if_touching(k, out); });
+    }
   }
 
   void evaluate_forces() {
@@ -810,62 +957,62 @@ private:
     }
     std::visit([&](const auto& wall) { target_contacts(wall); }, settings_.target);
 
-    if constexpr (has_shot_shot) {
-      const T dt = settings_.time_step;
-      const auto view = pairs_.pairs();
-      // The episodes are kept in the order this pass meets them (below), so it reads them one
-      // after another: a dense bed's 1e5 shots hold ~1.5e5 episodes, far beyond the caches.
-      std::size_t hint = 0, misses = 0;
-      pair_order_.clear();
-      for (const std::uint32_t k : touching_) {
-        const std::uint32_t i = view.first(k), j = view.second(k);
-        const Vector3 d = touching_offset(i, j);
-        const T reach = store_.radius(i) + store_.radius(j);
-        const T dist = std::sqrt(d.squaredNorm());
-        const Vector3 nij = dist > T(0) ? Vector3(d / dist) : Vector3(Vector3::UnitZ());
-        const T overlap = reach - dist;
-        note_overlap(overlap / std::min(store_.radius(i), store_.radius(j)), store_.id(i));
-        const T arm_i = store_.radius(i) - overlap / 2, arm_j = store_.radius(j) - overlap / 2;
-        const Vector3 wi = store_.angular_velocity[i], wj = store_.angular_velocity[j];
-        const Vector3 v_rel = Vector3(store_.velocity[i] - store_.velocity[j]) -
-                              (arm_i * wi).cross(nij) - (arm_j * wj).cross(nij);
-        const id_type id_i = store_.id(i), id_j = store_.id(j);
-        const detail::PairIdKey key{std::min(id_i, id_j), std::max(id_i, id_j)};
-        const std::size_t expected = hint;
-        auto [it, started] = shot_.try_emplace_near(key, hint);
-        PairEpisode& e = it->second;
-        const std::size_t index = std::size_t(it - shot_.begin());
-        misses += index != expected;
-        pair_order_.push_back(std::uint32_t(index));
-        if (started) start_pair_episode(e, i, j, -v_rel.dot(nij));
-        const auto f = law_.evaluate(e.coefficients, kinematics(overlap, nij, v_rel), e.history, dt);
-        const Vector3 force(f.total.x, f.total.y, f.total.z);
-        const Vector3 ft(f.tangential.x, f.tangential.y, f.tangential.z);
-        const Vector3 nxft = nij.cross(ft);
-        store_.force[i] += force;
-        store_.force[j] -= force;
-        store_.torque[i] += -arm_i * nxft;
-        store_.torque[j] += -arm_j * nxft;
-        mark_forced(i);
-        mark_forced(j);
-        e.peak_normal_force = std::max(e.peak_normal_force, T(f.normal_force));
-        e.last_step = steps_;
-        ++e.steps_in_contact;
-        e.index_i = i;
-        e.index_j = j;
-        e.id_i = id_i;
-        e.id_j = id_j;
-        e.force_i = force;
-        e.torque_i = -arm_i * nxft;
-        e.torque_j = -arm_j * nxft;
-      }
-      // Out of order (new episodes are appended, ended ones replaced by the last): restore
-      // this pass's order; the untouched episodes, about to end, go to the back.
-      if (4 * misses > pair_order_.size()) shot_.reorder(pair_order_);
-    }
+    if constexpr (has_shot_shot)
+      if (!touching_.empty()) push_touching_pairs();
     // A pushed shot's velocity changes in the kicks: its quiet steps are over.
     if (quiet_stamp_ == store_.changes())
       for (const std::uint32_t i : forced_) set_wake(i, 0);
+  }
+
+  /// The shot-shot part of the force pass: the touching pairs' episodes, laws and forces.
+  void push_touching_pairs() {
+    const auto view = pairs_.pairs();
+    // The episodes are kept in the order this pass meets them (below), so it reads them one
+    // after another: a dense bed's 1e5 shots hold ~1.5e5 episodes, far beyond the caches.
+    std::size_t hint = 0, misses = 0;
+    const std::size_t count = touching_.size();
+    // (grown, never shrunk: only the first `count` of each are this pass's)
+    grow_to(pair_found_, count);
+    grow_to(pair_order_, count);
+    grow_to(pair_overlap_fraction_, count);
+    // 1. Each touching pair's episode: the open ones found (over threads), then the new
+    // ones begun in the order of touching_, as one pass of try_emplace_near would.
+    for_chunks(settings_.threads, count, 2048,
+               [this](std::size_t begin, std::size_t end) { find_pair_episodes(begin, end); });
+    for (std::size_t m = 0; m < count; ++m) {
+      std::size_t index = pair_found_[m];
+      if (index == no_episode) {  // appended; the hint stays
+        const std::uint32_t i = view.first(touching_[m]), j = view.second(touching_[m]);
+        const auto it = shot_.try_emplace(pair_id_key(i, j)).first;
+        index = std::size_t(it - shot_.begin());
+        misses += index != hint;
+        const PairContact c = pair_contact(i, j);
+        start_pair_episode(it->second, i, j, -c.v_rel.dot(c.normal));
+      } else {
+        misses += index != hint;
+        hint = index + 1;
+      }
+      pair_order_[m] = std::uint32_t(index);
+    }
+    // 2. The contact law of each pair, writing only its own episode (over threads).
+    for_chunks(settings_.threads, count, 512,
+               [this](std::size_t begin, std::size_t end) { evaluate_pair_laws(begin, end); });
+    // 3. Their forces onto the shots, in the order of touching_.
+    for (std::size_t m = 0; m < count; ++m) {
+      const PairEpisode& e = (shot_.begin() + pair_order_[m])->second;
+      const std::uint32_t i = e.index_i, j = e.index_j;
+      note_overlap(pair_overlap_fraction_[m], e.id_i);
+      store_.force[i] += e.force_i;
+      store_.force[j] -= e.force_i;
+      store_.torque[i] += e.torque_i;
+      store_.torque[j] += e.torque_j;
+      mark_forced(i);
+      mark_forced(j);
+    }
+    if (4 * misses > count) {
+      pair_order_.resize(count);
+      shot_.reorder(pair_order_);
+    }
   }
 
   /// Analytic walls. A branch-free pass over the particle arrays (list_near_wall) lists the
@@ -2351,11 +2498,24 @@ private:
   /// The force pass's order of the shot-shot episodes (evaluate_forces); absent without pairs.
   [[no_unique_address]] std::conditional_t<has_shot_shot, std::vector<std::uint32_t>,
                                            detail::Empty<3>> pair_order_{};
+  /// Each of those pairs' overlap over the smaller radius (evaluate_pair_laws).
+  [[no_unique_address]] std::conditional_t<has_shot_shot, std::vector<T>, detail::Empty<8>>
+      pair_overlap_fraction_{};
+  /// Each shot-shot episode's share of a kick's energy (kick), summed in episode order.
+  [[no_unique_address]] std::conditional_t<has_shot_shot, std::vector<T>, detail::Empty<9>>
+      episode_work_{};
   /// This evaluation's pairs in contact (list_touching_pairs); absent without pairs.
   [[no_unique_address]] std::conditional_t<has_shot_shot, std::vector<std::uint32_t>,
                                            detail::Empty<6>> touching_{};
   [[no_unique_address]] std::conditional_t<has_shot_shot, std::vector<detail::PairIdKey>,
                                            detail::Empty<2>> ended_pairs_{};
+  /// With threads, each chunk's part of touching_ (list_touching_pairs).
+  [[no_unique_address]] std::conditional_t<has_shot_shot,
+                                           std::vector<std::vector<std::uint32_t>>,
+                                           detail::Empty<10>> touching_parts_{};
+  /// Each touching pair's episode index, or ~0 if it has none yet (find_pair_episodes).
+  [[no_unique_address]] std::conditional_t<has_shot_shot, std::vector<std::uint32_t>,
+                                           detail::Empty<11>> pair_found_{};
   EnergyLedger<T> energy_;
   DeepestContact deepest_{};
   T start_time_ = T(0);

@@ -413,15 +413,20 @@ public:
   /// touching pairs, usually a small part of the list.
   template <class Visit>
   void for_each_possible_contact(const Visit& visit) const {
+    for_each_possible_contact_in(std::size_t(0), first_.size(), visit);
+  }
+  /// for_each_possible_contact(visit) over the pairs [begin, end) only.
+  template <class Visit>
+  void for_each_possible_contact_in(std::size_t begin, std::size_t end,
+                                    const Visit& visit) const {
     const T limit = T(2) * travel_ * (T(1) + T(8) * std::numeric_limits<T>::epsilon());
     const T* gap = gaps_.data();
     const auto below = [&]<class S>(std::size_t k) {
       return load_lanes<S>(gap, k) < S(limit);
     };
-    detail::scan_in_padded_batches<T>(std::size_t(0), first_.size(), below,
-                                      [&](std::size_t k, bool possible) {
-                                        if (possible) visit(k);
-                                      });
+    detail::scan_in_padded_batches<T>(begin, end, below, [&](std::size_t k, bool possible) {
+      if (possible) visit(k);
+    });
   }
 
   /// As for_each_possible_contact(visit), with `visit(k)` returning whether pair k's spheres
@@ -430,17 +435,27 @@ public:
   /// gap. Every touching pair is still visited, k ascending.
   template <class Visit>
   void for_each_possible_contact(const ParticleStore<T>& store, const Visit& visit) {
+    begin_possible_contacts();
+    for_each_possible_contact_in(store, std::size_t(0), first_.size(), visit);
+  }
+  /// What for_each_possible_contact(store, visit) does first, once per update.
+  void begin_possible_contacts() {
+    if (!bounded_ || revisits_valid_) return;
+    revisit_.assign(first_.size() + xsimd::batch<T>::size, T(0));  // padded as gaps_ is
+    clock_ = T(0);
+    clock_updates_ = 0;
+    revisits_valid_ = true;
+  }
+  /// for_each_possible_contact(store, visit) over the pairs [begin, end) only, after
+  /// begin_possible_contacts(). A call writes only its own pairs' revisit times, so calls over
+  /// disjoint ranges may run at the same time (core/threads.hpp).
+  template <class Visit>
+  void for_each_possible_contact_in(const ParticleStore<T>& store, std::size_t begin,
+                                    std::size_t end, const Visit& visit) {
     // Moved by an unknown amount (a bed under gravity, at every step): no clock to go by.
     if (!bounded_) {
-      for_each_possible_contact([&](std::size_t k) { visit(k); });
+      for_each_possible_contact_in(begin, end, [&](std::size_t k) { visit(k); });
       return;
-    }
-    const std::size_t pair_count = first_.size();
-    if (!revisits_valid_) {
-      revisit_.assign(pair_count + xsimd::batch<T>::size, T(0));  // padded as gaps_ is
-      clock_ = T(0);
-      clock_updates_ = 0;
-      revisits_valid_ = true;
     }
     const T limit = T(2) * travel_ * (T(1) + T(8) * std::numeric_limits<T>::epsilon());
     const T clock = clock_;
@@ -448,10 +463,9 @@ public:
     const auto due = [&]<class S>(std::size_t k) {
       return (load_lanes<S>(gap, k) < S(limit)) & (load_lanes<S>(again, k) <= S(clock));
     };
-    detail::scan_in_padded_batches<T>(std::size_t(0), pair_count, due,
-                                      [&](std::size_t k, bool possible) {
-                                        if (possible && !visit(k)) note_apart(store, k);
-                                      });
+    detail::scan_in_padded_batches<T>(begin, end, due, [&](std::size_t k, bool possible) {
+      if (possible && !visit(k)) note_apart(store, k);
+    });
   }
 
   /// The candidate pairs of the last build: valid until the next rebuild.
