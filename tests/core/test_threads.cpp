@@ -128,16 +128,17 @@ auto run_bed(std::size_t n, int threads, std::uint64_t steps) {
 
 }  // namespace
 
-TEST_CASE("a bed of 9000 shots: 2 threads give the state and records of 1, bit for bit") {
+TEST_CASE("a bed of 26000 shots: 2 threads give the state and records of 1, bit for bit") {
   if (!openmp_enabled) return;  // (the settings test above checks that 2 is refused)
-  // 9000 shots: enough for every split pass (the kick splits from 8192 shots, the search of
-  // the candidates from 16384 candidates, the episodes' lookup from 4096 contacts, the contact
-  // laws from 1024, the episodes' energy shares from 4096 episodes).
-  const std::size_t n = 9000;
-  const std::uint64_t steps = 30;
+  // 26000 shots: enough for every split pass (with 2 threads the kick splits from 8192 shots,
+  // the search of the candidates from 131072 candidates, the episodes' lookup and the contact
+  // laws from 8192 contacts, the episodes' energy shares from 8192 episodes).
+  const std::size_t n = 26000;
+  const std::uint64_t steps = 20;
   auto [one, contacts_one] = run_bed(n, 1, steps);
   auto [two, contacts_two] = run_bed(n, 2, steps);
-  REQUIRE(contacts_one > 4096);
+  REQUIRE(contacts_one > 8192);
+  REQUIRE(one.pair_source().pairs().size() > 131072);
   CHECK(contacts_two == contacts_one);
   const auto& a = one.particles();
   const auto& b = two.particles();

@@ -543,8 +543,9 @@ private:
       const std::size_t episodes = shot_.size();
       if (episodes > 0) {
         grow_to(episode_work_, episodes);
-        for_chunks(settings_.threads, episodes, 2048,
-                   [this, h](std::size_t begin, std::size_t end) { episode_work_in(begin, end, h); });
+        for_chunks(settings_.threads, episodes, 4096, [this, h](std::size_t b, std::size_t e) {
+          episode_work_in(b, e, h);
+        });
         for (std::size_t k = 0; k < episodes; ++k) energy_.shot_shot_work += h * episode_work_[k];
       }
     }
@@ -886,13 +887,13 @@ private:
                   }); }) {
       pairs_.begin_possible_contacts();
       const std::size_t n = pairs_.pairs().size();
-      const std::size_t chunks = chunk_count(settings_.threads, n, 8192);
+      const std::size_t chunks = chunk_count(settings_.threads, n, 65536);
       if (chunks == 1) {
         list_touching_in(0, n, touching_);
         return;
       }
       touching_parts_.resize(chunks);
-      for_numbered_chunks(settings_.threads, n, 8192,
+      for_numbered_chunks(settings_.threads, n, 65536,
                           [this](std::size_t chunk, std::size_t begin, std::size_t end) {
                             touching_parts_[chunk].clear();
                             list_touching_in(begin, end, touching_parts_[chunk]);
@@ -977,7 +978,7 @@ private:
     grow_to(pair_overlap_fraction_, count);
     // 1. Each touching pair's episode: the open ones found (over threads), then the new
     // ones begun in the order of touching_, as one pass of try_emplace_near would.
-    for_chunks(settings_.threads, count, 2048,
+    for_chunks(settings_.threads, count, 4096,
                [this](std::size_t begin, std::size_t end) { find_pair_episodes(begin, end); });
     for (std::size_t m = 0; m < count; ++m) {
       std::size_t index = pair_found_[m];
@@ -995,7 +996,7 @@ private:
       pair_order_[m] = std::uint32_t(index);
     }
     // 2. The contact law of each pair, writing only its own episode (over threads).
-    for_chunks(settings_.threads, count, 512,
+    for_chunks(settings_.threads, count, 4096,
                [this](std::size_t begin, std::size_t end) { evaluate_pair_laws(begin, end); });
     // 3. Their forces onto the shots, in the order of touching_.
     for (std::size_t m = 0; m < count; ++m) {
