@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <cstring>
 #include <random>
+#include <type_traits>
 #include <vector>
 
 #include "peendem/contact/contact_law.hpp"
@@ -128,17 +129,18 @@ auto run_bed(std::size_t n, int threads, std::uint64_t steps) {
 
 }  // namespace
 
-TEST_CASE("a bed of 26000 shots: 2 threads give the state and records of 1, bit for bit") {
+TEST_CASE("a bed of 34000 shots: 2 threads give the state and records of 1, bit for bit") {
   if (!openmp_enabled) return;  // (the settings test above checks that 2 is refused)
-  // 26000 shots: enough for every split pass (with 2 threads the kick splits from 8192 shots,
-  // the search of the candidates from 131072 candidates, the episodes' lookup and the contact
-  // laws from 8192 contacts, the episodes' energy shares from 8192 episodes).
-  const std::size_t n = 26000;
+  // 34000 shots: enough for every pass to split in 2 (Simulation::min_per_thread shots,
+  // contacts and episodes a thread, min_candidates_per_thread candidate pairs).
+  const std::size_t n = 34000;
   const std::uint64_t steps = 20;
   auto [one, contacts_one] = run_bed(n, 1, steps);
   auto [two, contacts_two] = run_bed(n, 2, steps);
-  REQUIRE(contacts_one > 8192);
-  REQUIRE(one.pair_source().pairs().size() > 131072);
+  using Sim = std::remove_cvref_t<decltype(one)>;
+  REQUIRE(n >= 2 * Sim::min_per_thread);
+  REQUIRE(contacts_one >= 2 * Sim::min_per_thread);
+  REQUIRE(one.pair_source().pairs().size() >= 2 * Sim::min_candidates_per_thread);
   CHECK(contacts_two == contacts_one);
   const auto& a = one.particles();
   const auto& b = two.particles();

@@ -300,6 +300,12 @@ public:
     else fine_step(true);
   }
 
+  /// With threads, a pass splits only where each thread gets at least this many shots,
+  /// contacts or episodes (min_per_thread), or candidate pairs to search: below that, on a
+  /// 2-core Zen 5 VM, moving the data between the cores' caches cost more than the second
+  /// thread saved (a 1e4-shot bed ran 7 % slower split; benchmarks/scaling, README).
+  static constexpr std::size_t min_per_thread = 16384, min_candidates_per_thread = 65536;
+
 private:
   /// One step dt of the shots in the particle store (all shots, unless multi-rate stepping
   /// keeps the free ones in the ballistic store).
@@ -543,9 +549,8 @@ private:
       const std::size_t episodes = shot_.size();
       if (episodes > 0) {
         grow_to(episode_work_, episodes);
-        for_chunks(settings_.threads, episodes, 4096, [this, h](std::size_t b, std::size_t e) {
-          episode_work_in(b, e, h);
-        });
+        for_chunks(settings_.threads, episodes, min_per_thread,
+                   [this, h](std::size_t b, std::size_t e) { episode_work_in(b, e, h); });
         for (std::size_t k = 0; k < episodes; ++k) energy_.shot_shot_work += h * episode_work_[k];
       }
     }
@@ -566,9 +571,8 @@ private:
       return;
     }
     forget_speed_bound();
-    for_chunks(settings_.threads, n, 4096, [this, h](std::size_t begin, std::size_t end) {
-      kick_shots_in<and_drift>(begin, end, h);
-    });
+    for_chunks(settings_.threads, n, min_per_thread,
+               [this, h](std::size_t b, std::size_t e) { kick_shots_in<and_drift>(b, e, h); });
   }
 
   /// The arrays of the kick: h / m and h I^-1 once per shot (the values each component's
@@ -887,13 +891,13 @@ private:
                   }); }) {
       pairs_.begin_possible_contacts();
       const std::size_t n = pairs_.pairs().size();
-      const std::size_t chunks = chunk_count(settings_.threads, n, 65536);
+      const std::size_t chunks = chunk_count(settings_.threads, n, min_candidates_per_thread);
       if (chunks == 1) {
         list_touching_in(0, n, touching_);
         return;
       }
       touching_parts_.resize(chunks);
-      for_numbered_chunks(settings_.threads, n, 65536,
+      for_numbered_chunks(settings_.threads, n, min_candidates_per_thread,
                           [this](std::size_t chunk, std::size_t begin, std::size_t end) {
                             touching_parts_[chunk].clear();
                             list_touching_in(begin, end, touching_parts_[chunk]);
@@ -978,7 +982,7 @@ private:
     grow_to(pair_overlap_fraction_, count);
     // 1. Each touching pair's episode: the open ones found (over threads), then the new
     // ones begun in the order of touching_, as one pass of try_emplace_near would.
-    for_chunks(settings_.threads, count, 4096,
+    for_chunks(settings_.threads, count, min_per_thread,
                [this](std::size_t begin, std::size_t end) { find_pair_episodes(begin, end); });
     for (std::size_t m = 0; m < count; ++m) {
       std::size_t index = pair_found_[m];
@@ -996,7 +1000,7 @@ private:
       pair_order_[m] = std::uint32_t(index);
     }
     // 2. The contact law of each pair, writing only its own episode (over threads).
-    for_chunks(settings_.threads, count, 4096,
+    for_chunks(settings_.threads, count, min_per_thread,
                [this](std::size_t begin, std::size_t end) { evaluate_pair_laws(begin, end); });
     // 3. Their forces onto the shots, in the order of touching_.
     for (std::size_t m = 0; m < count; ++m) {
