@@ -29,7 +29,8 @@
 
 namespace peendem {
 
-/// Whether this translation unit was compiled with OpenMP.
+/// Whether this translation unit was compiled with OpenMP (every translation unit of a program
+/// that includes peendem should be compiled alike, as for NDEBUG).
 inline constexpr bool openmp_enabled =
 #if defined(_OPENMP)
     true;

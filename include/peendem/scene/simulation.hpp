@@ -230,6 +230,13 @@ public:
         p.update(s, T(0), T(0));
         { p.frame_velocity()[2] } -> std::convertible_to<T>;
       };
+  /// Whether it searches its candidates for contacts over a range of them, with revisits
+  /// (HashedCellList::for_each_possible_contact_in): the search can then split over threads.
+  static constexpr bool pairs_search_ranges =
+      requires(Pairs& p, const ParticleStore<T>& s, bool (*visit)(std::size_t)) {
+        p.begin_possible_contacts();
+        p.for_each_possible_contact_in(s, std::size_t(0), std::size_t(0), visit);
+      };
 
   struct TargetStart {
     TargetImpact<T> impact;
@@ -878,17 +885,14 @@ private:
     return {x[i] - x[j], y[i] - y[j], z[i] - z[j]};
   }
   /// touching_: the candidate pairs (their index in the pair view, ascending) whose spheres
-  /// overlap now (a NaN distance does not), for the force pass and the check of the resolved
-  /// contacts before it. Most candidates are apart: the test reads the coordinate arrays
-  /// directly (the strided Map of position[i] cost ~25 instructions a candidate more).
+  /// overlap now (note_if_touching), for the force pass and the check of the resolved contacts
+  /// before it.
   void list_touching_pairs() {
     touching_.clear();
     // A HashedCellList names the few candidates that can touch (the others' gaps at its
     // references, or when it last found them apart, exceed what the moves since could close),
     // over chunks of the list when there are threads (core/threads.hpp).
-    if constexpr (requires { pairs_.for_each_possible_contact_in(store_, 0, 0, [](auto) {
-                    return true;
-                  }); }) {
+    if constexpr (pairs_search_ranges) {
       pairs_.begin_possible_contacts();
       const std::size_t n = pairs_.pairs().size();
       const std::size_t chunks = chunk_count(settings_.threads, n, min_candidates_per_thread);
@@ -927,13 +931,9 @@ private:
   /// (only an allocation failure could throw, which would end the program in a parallel pass).
   PEENDEM_NOINLINE void list_touching_in(std::size_t begin, std::size_t end,
                                          std::vector<std::uint32_t>& out) {
-    if constexpr (has_shot_shot) {
-      if constexpr (requires { pairs_.for_each_possible_contact_in(store_, 0, 0, [](auto) {
-                      return true;
-                    }); })
-        pairs_.for_each_possible_contact_in(
-            store_, begin, end, [&](std::size_t k) { return note_if_touching(k, out); });
-    }
+    if constexpr (pairs_search_ranges)
+      pairs_.for_each_possible_contact_in(
+          store_, begin, end, [&](std::size_t k) { return note_if_touching(k, out); });
   }
 
   void evaluate_forces() {
@@ -1014,6 +1014,8 @@ private:
       mark_forced(i);
       mark_forced(j);
     }
+    // Out of order (new episodes are appended, ended ones replaced by the last): restore
+    // this pass's order; the untouched episodes, about to end, go to the back.
     if (4 * misses > count) {
       pair_order_.resize(count);
       shot_.reorder(pair_order_);
