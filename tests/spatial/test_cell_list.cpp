@@ -623,6 +623,52 @@ TEST_CASE_TEMPLATE("revisits: a pair found apart is skipped until the moves coul
   CHECK(two.rebuild_count() == 1);
 }
 
+TEST_CASE_TEMPLATE("searched in ranges: the same visits and revisits as one search", T, double,
+                   float) {
+  // Two lists over the jet of the revisits test, updated alike; one is searched in one call,
+  // the other as the scene's threads search it: begin_possible_contacts(), then ranges cut
+  // off the lane width. Both must visit the same pairs in the same order at every step, and
+  // so keep the same revisit times (every 53rd update gives no bound: no revisits then).
+  std::mt19937_64 rng(47);
+  const double skin = 4e-4, dt = 2e-7;
+  ParticleStore<T> store;
+  add_jet(store, rng, 300, true);
+  HashedCellList<T> whole{T(skin)}, split{T(skin)};
+  const double rounding = 16 * std::numeric_limits<T>::epsilon() * 0.05;
+  std::size_t visits = 0, differing_steps = 0;
+  for (int step = 0; step < 400; ++step) {
+    const T bound =
+        T(dt * fastest_in_frame(store, whole.frame_velocity()) * (1 + 1e-6) + rounding);
+    drift_all(store, dt);
+    const T told = step % 53 == 20 ? std::numeric_limits<T>::infinity() : bound;
+    whole.update(store, told, T(dt));
+    split.update(store, told, T(dt));
+    const auto view = whole.pairs();
+    const auto touches = [&](std::size_t k) {
+      const std::uint32_t i = view.first(k), j = view.second(k);
+      return distance(store, i, j) < cutoff(store, i, j, 0.0);
+    };
+    std::vector<std::size_t> a, b;
+    whole.for_each_possible_contact(store, [&](std::size_t k) {
+      a.push_back(k);
+      return touches(k);
+    });
+    split.begin_possible_contacts();
+    const std::size_t n = split.pairs().size(), cut1 = n / 3 + 1, cut2 = 2 * n / 3 + 5;
+    for (const auto [lo, hi] : {std::pair(std::size_t(0), std::min(cut1, n)),
+                                std::pair(std::min(cut1, n), std::min(cut2, n)),
+                                std::pair(std::min(cut2, n), n)})
+      split.for_each_possible_contact_in(store, lo, hi, [&](std::size_t k) {
+        b.push_back(k);
+        return touches(k);
+      });
+    differing_steps += a != b;
+    visits += a.size();
+  }
+  CHECK(differing_steps == 0);
+  CHECK(visits > 1000);
+}
+
 TEST_CASE("a moving frame is never faster than rest: the frame a build chooses") {
   // Three particles at 100 m/s: the midpoint of their velocity box, (20, 10, 0) m/s, is
   // 120 m/s from the third; at rest none is faster than 100. The build keeps the frame at rest.
