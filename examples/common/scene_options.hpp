@@ -25,6 +25,7 @@
 #include <fstream>
 #include <iterator>
 #include <limits>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <stdexcept>
@@ -33,6 +34,7 @@
 #include <variant>
 
 #include "peendem/contact/contact_law.hpp"
+#include "peendem/core/detail/read_file.hpp"
 #include "peendem/core/error.hpp"
 #include "peendem/core/material.hpp"
 #include "peendem/core/time_step.hpp"
@@ -286,9 +288,11 @@ public:
                  c, "program defaults");
     if (!scene_file_.empty()) {
       toml::table table;
-      std::ifstream in(scene_file_, std::ios::binary);
-      if (!in) throw config_error(scene_file_ + ": cannot be read");
-      const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+      std::string reason;
+      const std::optional<std::string> bytes =
+          peendem::detail::read_whole_file(scene_file_, reason);
+      if (!bytes) throw config_error(scene_file_ + ": cannot be read (" + reason + ")");
+      const std::string& text = *bytes;
       require_ascii_outside_strings(text, scene_file_);
       try {
         table = toml::parse(std::string_view(text), std::string_view(scene_file_));

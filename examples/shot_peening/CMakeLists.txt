@@ -101,6 +101,15 @@ if(PEENDEM_BUILD_TESTS)
                    ${PROJECT_SOURCE_DIR}/tests/data/geometry/tetrahedron_missing_vertex.stl)
   set_tests_properties(examples.shot_peening_target_stl_malformed PROPERTIES
     PASS_REGULAR_EXPRESSION "tetrahedron_missing_vertex.stl: line 20: expected 'vertex'")
+  # A directory for a file (the scene fuzzer's find, target_stl = '.'): a message, not a crash.
+  add_test(NAME examples.shot_peening_target_stl_directory
+           COMMAND shot_peening --shots 5 --target-stl ${CMAKE_CURRENT_SOURCE_DIR})
+  set_tests_properties(examples.shot_peening_target_stl_directory PROPERTIES
+    PASS_REGULAR_EXPRESSION "shot_peening: error: .*: is a directory, not a file")
+  add_test(NAME examples.shot_peening_scene_directory
+           COMMAND shot_peening ${CMAKE_CURRENT_SOURCE_DIR})
+  set_tests_properties(examples.shot_peening_scene_directory PROPERTIES
+    PASS_REGULAR_EXPRESSION "cannot be read \\(is a directory, not a file\\)")
 endif()
 # The shot size: reported in the JSON settings; a negative one exits 2 naming shot_diameter.
 if(PEENDEM_BUILD_TESTS)

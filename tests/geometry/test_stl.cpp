@@ -178,6 +178,20 @@ TEST_CASE("the shipped tetrahedron (tabs, CRLF, upper case, '+', exponents) read
   }
 }
 
+TEST_CASE("a missing file and a directory are refused with the path and the reason") {
+  const std::string missing = data_path("no_such_file.stl"), directory = data_path("");
+  for (const auto& [path, reason] : {std::pair{missing, std::string("cannot open the file")},
+                                     std::pair{directory, std::string("is a directory")}}) {
+    try {
+      (void)peendem::read_stl(path);
+      FAIL("no exception");
+    } catch (const peendem::invalid_argument& e) {
+      CHECK(e.parameter() == "stl");
+      CHECK(contains(e.what(), path + ": " + reason));
+    }
+  }
+}
+
 TEST_CASE("broken ASCII files name the line and what was expected") {
   REQUIRE(peendem::read_stl_from_memory(join(square_lines()), "ok.stl").triangles().size() == 2);
   struct Case {

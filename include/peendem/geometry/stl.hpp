@@ -23,12 +23,14 @@
 #include <cstdint>
 #include <fstream>
 #include <iterator>
+#include <optional>
 #include <ostream>
 #include <string>
 #include <string_view>
 #include <system_error>
 #include <vector>
 
+#include "peendem/core/detail/read_file.hpp"
 #include "peendem/core/error.hpp"
 #include "peendem/geometry/detail/closest_point.hpp"
 #include "peendem/geometry/mesh.hpp"
@@ -252,11 +254,10 @@ TriangleMesh<T> read_stl_from_memory(std::string_view bytes, std::string_view na
 /// Reads an STL file (ASCII or binary, detected). Errors name the file.
 template <class T = double>
 TriangleMesh<T> read_stl(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw invalid_argument("stl", path + ": cannot open the file for reading");
-  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (in.bad()) throw invalid_argument("stl", path + ": reading the file failed");
-  return read_stl_from_memory<T>(bytes, path);
+  std::string reason;
+  const std::optional<std::string> bytes = detail::read_whole_file(path, reason);
+  if (!bytes) throw invalid_argument("stl", path + ": " + reason);
+  return read_stl_from_memory<T>(*bytes, path);
 }
 
 /// ASCII STL, coordinates in the shortest form that reads back to the same T (std::to_chars).
