@@ -157,6 +157,23 @@ inline void require_ascii_outside_strings(std::string_view text, const std::stri
   }
 }
 
+/// The TOML file at `path` as a table: read whole (a missing file or a directory is refused
+/// with the path and the reason), checked by require_ascii_outside_strings, parsed; every
+/// failure is a config_error that names the file (and the line, for a parse error).
+inline toml::table parse_toml_file(const std::string& path) {
+  std::string reason;
+  const std::optional<std::string> bytes = peendem::detail::read_whole_file(path, reason);
+  if (!bytes) throw config_error(path + ": cannot be read (" + reason + ")");
+  require_ascii_outside_strings(*bytes, path);
+  try {
+    return toml::parse(std::string_view(*bytes), std::string_view(path));
+  } catch (const toml::parse_error& e) {
+    std::ostringstream where;
+    where << path << ":" << e.source().begin.line << ": " << e.description();
+    throw config_error(where.str());
+  }
+}
+
 /// Applies a parsed TOML table to the config; unknown keys and wrong types name the key.
 inline void apply_toml(const toml::table& table, Config& c, const std::string& source) {
   using namespace detail;
@@ -287,20 +304,7 @@ public:
       apply_toml(toml::parse(std::string_view(program_defaults), std::string_view("program defaults")),
                  c, "program defaults");
     if (!scene_file_.empty()) {
-      toml::table table;
-      std::string reason;
-      const std::optional<std::string> bytes =
-          peendem::detail::read_whole_file(scene_file_, reason);
-      if (!bytes) throw config_error(scene_file_ + ": cannot be read (" + reason + ")");
-      const std::string& text = *bytes;
-      require_ascii_outside_strings(text, scene_file_);
-      try {
-        table = toml::parse(std::string_view(text), std::string_view(scene_file_));
-      } catch (const toml::parse_error& e) {
-        std::ostringstream where;
-        where << scene_file_ << ":" << e.source().begin.line << ": " << e.description();
-        throw config_error(where.str());
-      }
+      const toml::table table = parse_toml_file(scene_file_);
       apply_toml(table, c, scene_file_);
     }
     for (const auto& [option, copy] : given_)

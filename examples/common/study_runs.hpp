@@ -153,16 +153,9 @@ inline Scene checked_scene(const RunSettings& run) {
   return scene;
 }
 
-/// Reads a study file; `text` instead of a file when `path` is empty (tests, defaults).
+/// Reads a study file (parse_toml_file), its scene keys over the default scene.
 inline StudySpec read_study(const std::string& path) {
-  toml::table table;
-  try {
-    table = toml::parse_file(path);
-  } catch (const toml::parse_error& e) {
-    std::ostringstream where;
-    where << path << ":" << e.source().begin.line << ": " << e.description();
-    throw config_error(where.str());
-  }
+  const toml::table table = parse_toml_file(path);
   StudySpec spec;
   Config& c = spec.base.config;
   apply_toml(toml::parse(std::string_view(default_scene), std::string_view("default scene")), c,

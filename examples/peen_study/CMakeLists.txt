@@ -45,7 +45,8 @@ if(PEENDEM_BUILD_TESTS)
                    -DCHECK_FLAG=--shot-size -DOUT=${CMAKE_CURRENT_BINARY_DIR}/shot_diameter
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/tiny_test.cmake)
   set_tests_properties(examples.peen_study_shot_diameter PROPERTIES TIMEOUT 300)
-  foreach(case IN ITEMS unknown_key wrong_type bad_value unknown_sweep shot_diameter_negative shot_diameter_bore)
+  foreach(case IN ITEMS unknown_key wrong_type bad_value unknown_sweep shot_diameter_negative shot_diameter_bore
+                        non_ascii)
     add_test(NAME examples.peen_study_${case}
              COMMAND peen_study ${CMAKE_CURRENT_SOURCE_DIR}/tests/${case}.toml --out ${CMAKE_CURRENT_BINARY_DIR}/${case})
   endforeach()
@@ -57,6 +58,13 @@ if(PEENDEM_BUILD_TESTS)
     PASS_REGULAR_EXPRESSION "shot_diameter = -0.0001 is outside the allowed range \\(5e-05, 0.005\\]")
   set_tests_properties(examples.peen_study_shot_diameter_bore PROPERTIES
     PASS_REGULAR_EXPRESSION "shot_diameter = 0.003 is outside the allowed range \\(5e-05, 0.003\\): below nozzle_diameter = 0.003")
+  set_tests_properties(examples.peen_study_non_ascii PROPERTIES
+    PASS_REGULAR_EXPRESSION "non_ascii.toml:3: non-ASCII character outside a string or comment")
+  # A directory for the study file is refused (toml++ alone read it as an empty study).
+  add_test(NAME examples.peen_study_directory
+           COMMAND peen_study ${CMAKE_CURRENT_SOURCE_DIR}/tests --out ${CMAKE_CURRENT_BINARY_DIR}/directory)
+  set_tests_properties(examples.peen_study_directory PROPERTIES
+    PASS_REGULAR_EXPRESSION "tests: cannot be read \\(is a directory, not a file\\)")
   if(MPI_CXX_FOUND)
     # The same tiny study on 2 ranks: runs.csv and summary.csv byte for byte the serial ones.
     add_test(NAME examples.peen_study_mpi

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "peendem/geometry/stl.hpp"
+#include "support/invalid_argument.hpp"
 
 using peendem::TriangleMesh;
 
@@ -87,6 +88,11 @@ std::string error_of(const std::string& bytes, std::string_view name = "broken.s
 }
 
 bool contains(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
+
+/// "parameter|message" of read_stl's rejection of the file at path; empty if it reads it.
+std::string stl_rejection(const std::string& path) {
+  return peendem_test::parameter_and_message_of([&] { (void)peendem::read_stl(path); });
+}
 
 void put_u32(std::string& bytes, std::size_t offset, std::uint32_t value) {
   for (int i = 0; i < 4; ++i) bytes[offset + i] = char((value >> (8 * i)) & 0xff);
@@ -169,12 +175,7 @@ TEST_CASE("the shipped tetrahedron (tabs, CRLF, upper case, '+', exponents) read
   const std::string missing_endloop = data_path("tetrahedron_missing_endloop.stl");
   for (const auto& [path, expected] : {std::pair{missing_vertex, std::string("line 20: expected 'vertex', found 'endloop'")},
                                        std::pair{missing_endloop, std::string("line 21: expected 'endloop', found 'endfacet'")}}) {
-    try {
-      (void)peendem::read_stl(path);
-      FAIL("no exception");
-    } catch (const peendem::invalid_argument& e) {
-      CHECK(contains(e.what(), path + ": " + expected));
-    }
+    CHECK(contains(stl_rejection(path), "stl|" + path + ": " + expected));
   }
 }
 
@@ -182,13 +183,7 @@ TEST_CASE("a missing file and a directory are refused with the path and the reas
   const std::string missing = data_path("no_such_file.stl"), directory = data_path("");
   for (const auto& [path, reason] : {std::pair{missing, std::string("cannot open the file")},
                                      std::pair{directory, std::string("is a directory")}}) {
-    try {
-      (void)peendem::read_stl(path);
-      FAIL("no exception");
-    } catch (const peendem::invalid_argument& e) {
-      CHECK(e.parameter() == "stl");
-      CHECK(contains(e.what(), path + ": " + reason));
-    }
+    CHECK(contains(stl_rejection(path), "stl|" + path + ": " + reason));
   }
 }
 

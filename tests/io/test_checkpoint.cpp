@@ -145,6 +145,14 @@ TEST_CASE("checkpoint files go through a temporary and are read back from disk")
   load_checkpoint(b, path);
   CHECK(b.shots_emitted() == a.shots_emitted());
   CHECK(b.time() == a.time());
+  // A missing file and a directory: the path and the reason.
+  auto c = make_scene(16);
+  using peendem_test::parameter_and_message_of;
+  CHECK(parameter_and_message_of([&] { load_checkpoint(c, dir / "none.ckpt"); }) ==
+        "checkpoint|checkpoint: " + (dir / "none.ckpt").string() +
+            ": cannot open the file for reading");
+  CHECK(parameter_and_message_of([&] { load_checkpoint(c, dir); }) ==
+        "checkpoint|checkpoint: " + dir.string() + ": is a directory, not a file");
   std::filesystem::remove_all(dir);
 }
 

@@ -189,7 +189,11 @@ TEST_CASE("the reader rejects what is not an impact log, naming impact_csv; file
   }
   CHECK(parameter_and_message_of([] {
           (void)read_impact_csv_file<double>("/nonexistent/dir/impacts.csv");
-        }).rfind("file|", 0) == 0);
+        }) == "file|file = /nonexistent/dir/impacts.csv: cannot open the file for reading");
+  // A directory opens as a file and reads as an empty one: refused by name instead.
+  const std::filesystem::path tmp = std::filesystem::temp_directory_path();
+  CHECK(parameter_and_message_of([&] { (void)read_impact_csv_file<double>(tmp); }) ==
+        "file|file = " + tmp.string() + ": is a directory, not a file");
   CHECK(peendem_test::parameter_of([] {
           ImpactCsvStream<double> s(std::filesystem::path("/nonexistent/dir/impacts.csv"));
         }) == "file");

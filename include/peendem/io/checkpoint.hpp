@@ -36,6 +36,7 @@
 #include <utility>
 #include <vector>
 
+#include "peendem/core/detail/read_file.hpp"
 #include "peendem/core/error.hpp"
 
 namespace peendem {
@@ -197,9 +198,10 @@ void save_checkpoint(Sim& sim, const std::filesystem::path& path) {
 
 template <class Sim>
 void load_checkpoint(Sim& sim, const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw invalid_argument("checkpoint", "checkpoint: cannot read " + path.string());
-  load_checkpoint(sim, in);
+  std::string reason;
+  std::optional<std::ifstream> in = detail::open_input_file(path, reason);
+  if (!in) throw invalid_argument("checkpoint", "checkpoint: " + path.string() + ": " + reason);
+  load_checkpoint(sim, *in);
 }
 
 }  // namespace peendem

@@ -24,6 +24,7 @@
 #include <fstream>
 #include <iterator>
 #include <memory>
+#include <optional>
 #include <ostream>
 #include <sstream>
 #include <string>
@@ -31,6 +32,7 @@
 #include <system_error>
 #include <vector>
 
+#include "peendem/core/detail/read_file.hpp"
 #include "peendem/core/error.hpp"
 #include "peendem/observe/events.hpp"
 #include "peendem/observe/impact_log.hpp"
@@ -220,12 +222,16 @@ ImpactCsvContents<T> read_impact_csv(std::istream& in, std::string_view source =
   return contents;
 }
 
-/// read_impact_csv of a file; throws peendem::invalid_argument naming "file" if it cannot open.
+/// read_impact_csv of a file; throws peendem::invalid_argument naming "file" if it cannot be
+/// opened (or is a directory) or a read fails, with the path and the reason.
 template <class T = double>
 ImpactCsvContents<T> read_impact_csv_file(const std::filesystem::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw invalid_argument("file", "file = " + file.string() + " cannot be opened");
-  return read_impact_csv<T>(in, file.string());
+  std::string reason;
+  std::optional<std::ifstream> in = detail::open_input_file(file, reason);
+  if (!in) throw invalid_argument("file", "file = " + file.string() + ": " + reason);
+  ImpactCsvContents<T> contents = read_impact_csv<T>(*in, file.string());
+  if (in->bad()) throw invalid_argument("file", "file = " + file.string() + ": reading failed");
+  return contents;
 }
 
 }  // namespace peendem
