@@ -544,10 +544,9 @@ private:
   template <bool and_drift = false>
   void kick(T h) {
     const std::size_t n = store_.size();
-    const auto v_bar = [&](std::uint32_t i) { return half_kicked_velocity(i, h); };
-    const auto w_bar = [&](std::uint32_t i) { return half_kicked_spin(i, h); };
     for (auto& [id, e] : target_) {
-      const T w = h * (e.force_i.dot(v_bar(e.index_i)) + e.torque_i.dot(w_bar(e.index_i)));
+      const T w = h * (e.force_i.dot(half_kicked_velocity(e.index_i, h)) +
+                       e.torque_i.dot(half_kicked_spin(e.index_i, h)));
       e.work += w;
       energy_.shot_target_work += w;
     }
@@ -564,14 +563,14 @@ private:
     if (has_gravity_) {
       T w = T(0);
       for (std::size_t i = 0; i < n; ++i)
-        w += store_.mass(i) * settings_.gravity.dot(v_bar(std::uint32_t(i)));
+        w += store_.mass(i) * settings_.gravity.dot(half_kicked_velocity(std::uint32_t(i), h));
       energy_.gravity_work += h * w;
     }
-    const KickArrays a(store_);
     if (sparse_forces()) {
       // Every other shot's force and torque are zero: its kick would add zeros. The same
       // arithmetic on the pushed shots, then the drift of all of them with their new velocity
       // (no gravity here: the free flight's x += dt v).
+      const KickArrays a(store_);
       for (const std::uint32_t i : forced_) a.kick(i, h);
       for (const std::uint32_t i : forced_) note_speed(i);
       if constexpr (and_drift) fly_ballistically(store_, settings_.time_step);
@@ -625,12 +624,12 @@ private:
   /// power (at the half-kicked velocities), which episode_work_ keeps for the ledger's sum.
   PEENDEM_NOINLINE void episode_work_in(std::size_t begin, std::size_t end, T h) noexcept {
     if constexpr (has_shot_shot) {
-      const auto v_bar = [&](std::uint32_t i) { return half_kicked_velocity(i, h); };
-      const auto w_bar = [&](std::uint32_t i) { return half_kicked_spin(i, h); };
       for (std::size_t k = begin; k < end; ++k) {
         auto& e = (shot_.begin() + k)->second;
-        const T power = e.force_i.dot(v_bar(e.index_i) - v_bar(e.index_j)) +
-                        e.torque_i.dot(w_bar(e.index_i)) + e.torque_j.dot(w_bar(e.index_j));
+        const T power =
+            e.force_i.dot(half_kicked_velocity(e.index_i, h) - half_kicked_velocity(e.index_j, h)) +
+            e.torque_i.dot(half_kicked_spin(e.index_i, h)) +
+            e.torque_j.dot(half_kicked_spin(e.index_j, h));
         e.work += h * power;
         episode_work_[k] = power;
       }
