@@ -9,8 +9,8 @@
 //   [sweep]     axis = [v1, v2, ...]  or  axis = { from = a, to = b, step = s }  (or count = n)
 //               axes: velocity angle distance nozzle_diameter shot_diameter mass_flow
 //               restitution cor shot_shot_cor friction dt_fraction influence_radius shots
-//               multi_rate; the grid is their cartesian product, axes in this order (the first
-//               outermost).
+//               multi_rate resolved_steps; the grid is their cartesian product, axes in this
+//               order (the first outermost).
 //   [study]     seeds = [1, 2, 3] or seeds = N (1..N); out = "DIR"; paper = "angle" |
 //               "distance" | "velocity" | "table2" | "figure8" (for --compare-paper);
 //               coverage_target = 0.98; plots = true
@@ -64,8 +64,18 @@ inline const std::vector<std::string>& sweep_keys() {
   static const std::vector<std::string> keys{
       "velocity", "angle",       "distance", "nozzle_diameter", "shot_diameter", "mass_flow",
       "restitution", "cor", "shot_shot_cor", "friction", "dt_fraction", "influence_radius",
-      "shots", "multi_rate"};
+      "shots", "multi_rate", "resolved_steps"};
   return keys;
+}
+
+/// Sweep keys whose values are integers (lists of them, never ranges).
+inline bool integer_sweep_key(const std::string& key) {
+  return key == "shots" || key == "multi_rate" || key == "resolved_steps";
+}
+/// Sweep keys given as lists only: the integers and the restitution model's name. The rest
+/// are numbers, which also take ranges (and peen_optimise's bounds).
+inline bool list_only_sweep_key(const std::string& key) {
+  return key == "restitution" || integer_sweep_key(key);
 }
 
 struct StudySpec {
@@ -91,7 +101,7 @@ inline std::string axis_text(const AxisValue& v) {
 inline AxisValue axis_value(const toml::node& node, const std::string& key) {
   const std::string name = "sweep." + key;
   if (key == "restitution") return string_of(node, name);
-  if (key == "shots" || key == "multi_rate") return integer_of(node, name);
+  if (integer_sweep_key(key)) return integer_of(node, name);
   return number_of(node, name);
 }
 
@@ -109,7 +119,7 @@ inline std::vector<AxisValue> axis_range(const toml::table& range, const std::st
     else throw config_error("sweep." + key + ": unknown key '" + std::string(k.str()) +
                             "' (a range has from, to and step or count)");
   }
-  if (key == "restitution" || key == "shots" || key == "multi_rate")
+  if (list_only_sweep_key(key))
     throw config_error("sweep." + key + ": give a list, not a range");
   if (!from || !to || (step.has_value() == count.has_value()))
     throw config_error("sweep." + key + ": a range needs from, to and exactly one of step, count");
@@ -254,7 +264,8 @@ inline std::vector<RunSettings> study_points(const StudySpec& spec) {
 inline std::vector<std::string> parameter_columns() {
   return {"velocity",      "angle",    "distance",    "nozzle_diameter", "shot_diameter",
           "mass_flow",     "restitution", "cor",      "shot_shot_cor", "friction",
-          "dt_fraction",   "no_shot_shot", "influence_radius", "shots",  "multi_rate"};
+          "dt_fraction",   "no_shot_shot", "influence_radius", "shots",  "multi_rate",
+          "resolved_steps"};
 }
 inline std::vector<std::string> parameter_values(const RunSettings& run) {
   const Config& c = run.config;
@@ -266,7 +277,8 @@ inline std::vector<std::string> parameter_values(const RunSettings& run) {
   return {num(c.velocity),      num(c.angle),    num(c.distance),    num(c.nozzle_diameter),
           num(c.shot_diameter), num(c.mass_flow), c.restitution,     num(c.cor),
           num(c.shot_shot_cor), num(c.friction), num(c.dt_fraction), c.no_shot_shot ? "true" : "false",
-          num(run.influence()), std::to_string(c.shots), std::to_string(c.multi_rate)};
+          num(run.influence()), std::to_string(c.shots), std::to_string(c.multi_rate),
+          std::to_string(c.resolved_steps)};
 }
 
 /// One run's figures, in a fixed order; a figure without a value (no impact, no steady state)

@@ -111,7 +111,7 @@ Problem read_problem(const std::string& path) {
       if (!bounds) throw config_error(key + ": expected a table, got " + detail::type_name(node));
       for (const auto& [name_view, range] : *bounds) {
         const std::string name(name_view.str());
-        if (name == "restitution" || name == "shots" || name == "multi_rate" ||
+        if (list_only_sweep_key(name) ||
             std::find(sweep_keys().begin(), sweep_keys().end(), name) == sweep_keys().end())
           throw config_error(path + ": unknown key '" + key + "." + name +
                              "' (a bound is on a numeric sweep key, study_runs.hpp)");

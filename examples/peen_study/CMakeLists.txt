@@ -45,6 +45,13 @@ if(PEENDEM_BUILD_TESTS)
                    -DCHECK_FLAG=--shot-size -DOUT=${CMAKE_CURRENT_BINARY_DIR}/shot_diameter
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/tiny_test.cmake)
   set_tests_properties(examples.peen_study_shot_diameter PROPERTIES TIMEOUT 300)
+  # 2 step counts of the resolved contacts x 2 seeds: each row against shot_peening
+  # --resolved-steps N (the step count changes the figures, so a lost key fails the check).
+  add_test(NAME examples.peen_study_resolved_steps
+           COMMAND ${CMAKE_COMMAND} -DSTUDY=$<TARGET_FILE:peen_study> -DCHECK=$<TARGET_FILE:peen_study_check>
+                   -DSHOT_PEENING=$<TARGET_FILE:shot_peening> -DTOML=${CMAKE_CURRENT_SOURCE_DIR}/tests/resolved_steps.toml
+                   -DOUT=${CMAKE_CURRENT_BINARY_DIR}/resolved_steps -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/tiny_test.cmake)
+  set_tests_properties(examples.peen_study_resolved_steps PROPERTIES TIMEOUT 300)
   foreach(case IN ITEMS unknown_key wrong_type bad_value unknown_sweep shot_diameter_negative shot_diameter_bore
                         non_ascii)
     add_test(NAME examples.peen_study_${case}

@@ -121,7 +121,7 @@ int check(const std::string& dir, const std::string& program, bool shot_size) {
         {"mass_flow", "--mass-flow"},
         {"restitution", "--restitution"}, {"cor", "--cor"},           {"shot_shot_cor", "--shot-shot-cor"},
         {"friction", "--friction"},       {"dt_fraction", "--dt-fraction"}, {"shots", "--shots"},
-        {"multi_rate", "--multi-rate"},
+        {"multi_rate", "--multi-rate"},   {"resolved_steps", "--resolved-steps"},
         {"seed", "--seed"}};
     for (const auto& [column, flag] : flags) command += " " + flag + " " + row.at(column);
     if (row.at("no_shot_shot") == "true") command += " --no-shot-shot";
