@@ -167,6 +167,52 @@ TEST_CASE("ballistic jumps stop before a touch inside a macro step, and skip a n
   CHECK(jumped_steps < stepped_steps);
 }
 
+TEST_CASE("a ballistic jump flies over resolved contacts: their samples, every fine step's outcome") {
+  // Two shots land on the plate 1.5 mm apart, 2 us after each other, and a third skims the
+  // plate past the first one's contact, 0.3 mm clear of it, too far to crowd it (a shot
+  // that could reach it within its duration would have it sampled by the step instead).
+  // With jumps the shots on resolved trajectories take their samples k at a time, so the
+  // contacts cost no fine steps; the impacts and every velocity are those of every step.
+  const auto run = [](int substeps, bool jumps) {
+    const double z0 = shot_radius + 1e-3;  // each touches after 10 us at 100 m/s
+    ShotList<double> list({shot_at(V3(0, 0, z0), V3(0, 0, -100)),
+                           shot_at(V3(1.5e-3, 0, z0 + 2e-4), V3(0, 0, -100)),
+                           shot_at(V3(-1e-4, 2 * shot_radius + 3e-4, shot_radius + 2e-5),
+                                   V3(10, 0, 0))});
+    auto s = nozzle_settings(3, substeps);
+    s.multi_rate.ballistic_jumps = jumps;
+    s.shot_target_friction = 0.3;
+    Simulation sim(s, HertzMindlinExact{}, FixedRestitution<double>(0.4), AllPairs{},
+                   std::move(list), CollisionCounter{}, ImpactLog<double>{});
+    sim.run({.simulated_time = 20e-6});
+    REQUIRE(sim.observer<CollisionCounter>().shot_target == 2);
+    REQUIRE(sim.observer<CollisionCounter>().shot_shot == 0);
+    REQUIRE(sim.resolved_target_impacts() == 2);
+    return std::tuple(velocities_by_id(sim), sim.fine_particle_steps(),
+                      sim.observer<ImpactLog<double>>().records());
+  };
+  const auto [fixed, fixed_steps, fixed_log] = run(0, false);
+  const auto [stepped, stepped_steps, stepped_log] = run(64, false);
+  const auto [jumped, jumped_steps, jumped_log] = run(64, true);
+  check_same_velocities(stepped, fixed);
+  check_same_velocities(jumped, fixed);
+  REQUIRE(jumped_log.size() == 2);
+  REQUIRE(fixed_log.size() == 2);
+  for (std::size_t k = 0; k < 2; ++k) {
+    CHECK(jumped_log[k].shot_id == fixed_log[k].shot_id);
+    CHECK(jumped_log[k].time == doctest::Approx(fixed_log[k].time).epsilon(1e-12).scale(0));
+    CHECK((jumped_log[k].rebound_velocity - fixed_log[k].rebound_velocity).norm() <= 1e-9 * 100);
+  }
+  CHECK(fixed.at(0).z() > 0);  // both rebounded
+  CHECK(fixed.at(1).z() > 0);
+  CHECK(fixed.at(2) == V3(10, 0, 0));  // the third flew past untouched
+  // Fine particle-steps (3 shots active): 896 without jumps. With them, 72: the steps at each
+  // touch and release and where no jump fits. Each contact spans ~15 fine steps, 45 of the 3
+  // shots; jumps that stopped at an open contact (before the twenty-seventh session) took 156.
+  CHECK(stepped_steps > 600);
+  CHECK(jumped_steps < 110);
+}
+
 namespace {
 
 /// A shot at 100 m/s runs into a resting one 3 mm away, far above the target (one macro step

@@ -1472,18 +1472,39 @@ private:
   static constexpr std::size_t ballistic_jump_shot_limit = 32;
 
   /// Fine steps the active shots may fly ballistically from now, at most `most`: none while a
-  /// contact is open or a pending shot is due, else up to two steps before the earliest time
-  /// any of them could touch the target or another of them (integrate/multi_rate.hpp).
+  /// sampled contact is open or a pending shot is due, else up to two steps before the earliest
+  /// time any of them could touch the target or another of them (integrate/multi_rate.hpp).
+  /// A shot on a resolved contact's trajectory (its samples, not a ballistic path) stays within
+  /// a ball about where it is now until its samples run out, which also caps the jump: the
+  /// others' terms with it are their touch with that ball.
   ///
   /// The shot or pair whose touch ruled the last jump out is tested first (while the particle
   /// set is the same): it usually rules the next one out alone, and any one term that does
   /// decides the answer (0), so the answer is the one a test of all of them gives.
   std::uint64_t ballistic_jump_steps(std::uint64_t most) const {
     const std::size_t n = store_.size();
-    if (n > ballistic_jump_shot_limit || !target_.empty() || !resolved_.empty() ||
-        open_shot_contacts() != 0)
+    if (n > ballistic_jump_shot_limit || !target_.empty() || open_shot_contacts() != 0)
       return 0;
     const T dt = settings_.time_step;
+    // travel[i]: for a shot on a resolved trajectory, a bound on its distance from where it
+    // is now over the steps of the jump; negative for a ballistic shot.
+    std::array<T, ballistic_jump_shot_limit> travel;
+    travel.fill(T(-1));
+    for (const auto& [id, c] : resolved_) {
+      const std::size_t i = store_.index_of(id);
+      if (i >= n) continue;  // (not in the store: follow_resolved_contacts skips it too)
+      if (c.next >= c.samples.size()) return 0;  // released at the next step
+      most = std::min<std::uint64_t>(most, c.samples.size() - c.next);
+      const Vector3 x = store_.position[i];
+      T farthest = T(0), fastest = Vector3(store_.velocity[i]).norm();
+      for (std::size_t k = c.next; k < c.samples.size(); ++k) {
+        farthest = std::max(farthest, (c.samples[k].position - x).norm());
+        fastest = std::max(fastest, c.samples[k].velocity.norm());
+      }
+      // Between two samples the path stays within a step's travel of them (doubled).
+      travel[i] = farthest + T(2) * fastest * dt;
+    }
+    if (most < 2) return 0;
     T horizon = std::numeric_limits<T>::infinity();  // s from now
     // Whether the horizon found so far rules a jump out, by the test at the end: it only
     // shrinks, so the shots and pairs not yet looked at cannot change the answer (0).
@@ -1493,8 +1514,10 @@ private:
     if (ruled_out()) return 0;
     const T g = settings_.gravity.norm();
     const T margin_fraction = settings_.multi_rate.gap_margin_fraction_of_radius;
-    // The earliest time shot i could touch the target.
+    // The earliest time shot i could touch the target (in contact with it on a resolved
+    // trajectory: never another touch until its samples run out).
     const auto target_term = [&](std::size_t i) {
+      if (travel[i] >= T(0)) return std::numeric_limits<T>::infinity();
       return std::visit(
           [&](const auto& wall) {
             using Wall = std::decay_t<decltype(wall)>;
@@ -1511,12 +1534,21 @@ private:
           },
           settings_.target);
     };
-    // The earliest time shots i and j could touch.
+    // The earliest time shots i and j could touch. With one on a resolved trajectory, the
+    // other's path (gravity bending it by at most g H^2 / 2 over the jump's H) against the
+    // first one's ball; with both, their balls (no relative motion: they overlap now or never).
+    const T bend = T(0.5) * g * (T(most) * dt) * (T(most) * dt);
     const auto pair_term = [&](std::size_t i, std::size_t j) {
       const T reach = store_.radius(i) + store_.radius(j);
-      return touch_time(Vector3(store_.position[i] - store_.position[j]),
-                        Vector3(store_.velocity[i] - store_.velocity[j]), reach,
-                        margin_fraction * reach);
+      const Vector3 dx = store_.position[i] - store_.position[j];
+      if (travel[i] < T(0) && travel[j] < T(0))
+        return touch_time(dx, Vector3(store_.velocity[i] - store_.velocity[j]), reach,
+                          margin_fraction * reach);
+      const Vector3 dv = travel[i] < T(0)   ? Vector3(store_.velocity[i])
+                         : travel[j] < T(0) ? Vector3(-Vector3(store_.velocity[j]))
+                                            : Vector3::Zero();
+      const T balls = std::max(travel[i], T(0)) + std::max(travel[j], T(0)) + bend;
+      return touch_time(dx, dv, reach + balls, margin_fraction * reach);
     };
     JumpCulprit& culprit = jump_culprit_;
     if (culprit.stamp == store_.changes() && culprit.i < n && culprit.j < n) {
@@ -1559,8 +1591,10 @@ private:
   mutable JumpCulprit jump_culprit_{no_culprit, 0, 0};  // a hint: never changes an answer
 
   /// The ballistic jump: every active shot flies k fine steps in one exact ballistic step (no
-  /// contact is open, so the last evaluation's force on each was its weight, and its torque
-  /// zero); observers see the state after it, as after a step.
+  /// sampled contact is open, so the last evaluation's force on each was its weight, and its
+  /// torque zero), except that a shot on a resolved contact's trajectory takes its k-th sample
+  /// (ballistic_jump_steps kept k within its samples); observers see the state after it, as
+  /// after a step.
   void fly_active_ballistically(std::uint64_t k) {
     const T dt = settings_.time_step;
     fly_ballistically(store_, T(k) * dt);
@@ -1568,6 +1602,7 @@ private:
     forget_speed_bound();
     steps_ += k;
     time_ = start_time_ + T(steps_) * dt;
+    follow_resolved_contacts(std::size_t(k));
     particle_steps_ += k * store_.size();
     remove_outside(store_);
     std::apply([&](auto&... o) { (notify_step(o), ...); }, observers_);
@@ -2187,17 +2222,19 @@ private:
     return b;
   }
 
-  /// Puts a shot on its trajectory (or, once the contact is over, ballistically after it),
-  /// books the kinetic-energy change as shot-target work, and releases finished contacts.
-  void follow_resolved_contacts() {
+  /// Puts a shot on its trajectory `steps` fine steps on (one, or a ballistic jump's; once the
+  /// contact is over, ballistically after it), books the kinetic-energy change as shot-target
+  /// work, and releases finished contacts.
+  void follow_resolved_contacts(std::size_t steps = 1) {
     if (resolved_.empty()) return;
     released_.clear();
     for (auto& [id, c] : resolved_) {
       const std::size_t i = store_.index_of(id);
       if (i >= store_.size()) continue;
       Body<T> b;
-      if (c.next < c.samples.size()) {
-        b = c.samples[c.next++];
+      if (c.samples.size() - c.next >= steps) {
+        c.next += steps;
+        b = c.samples[c.next - 1];
       } else {
         const T t = time_ - c.after_time;
         b = c.after;
