@@ -167,7 +167,7 @@ TEST_CASE("ballistic jumps stop before a touch inside a macro step, and skip a n
   CHECK(jumped_steps < stepped_steps);
 }
 
-TEST_CASE("a ballistic jump flies over resolved contacts: their samples, every fine step's outcome") {
+TEST_CASE("a ballistic jump flies over resolved contacts: their samples, every step's outcome") {
   // Two shots land on the plate 1.5 mm apart, 2 us after each other, and a third skims the
   // plate past the first one's contact, 0.3 mm clear of it, too far to crowd it (a shot
   // that could reach it within its duration would have it sampled by the step instead).
@@ -211,6 +211,32 @@ TEST_CASE("a ballistic jump flies over resolved contacts: their samples, every f
   // shots; jumps that stopped at an open contact (before the twenty-seventh session) took 156.
   CHECK(stepped_steps > 600);
   CHECK(jumped_steps < 110);
+}
+
+TEST_CASE("a jump over a resolved contact stops at its release: a shot met soon after") {
+  // An oblique shot lands on the plate and rebounds towards a resting one, which it strikes
+  // ~6 us after leaving the plate; at the touch the resting one is too far to crowd the contact
+  // (it is resolved). Macro steps of 256 fine steps (16 us): a jump that ran on past the
+  // release would carry the rebounding shot through the resting one.
+  const auto run = [](int substeps, bool jumps) {
+    const double a = shot_radius;
+    ShotList<double> list({shot_at(V3(1e-3, 0, a + 1e-3 * std::sqrt(3.0)), V3(-50, 0, -86.6)),
+                           shot_at(V3(-0.634e-3, 0, a + 0.608e-3), V3::Zero())});
+    auto s = nozzle_settings(2, substeps);
+    s.multi_rate.ballistic_jumps = jumps;
+    s.shot_target_friction = 0.3;
+    Simulation sim(s, HertzMindlinExact{}, FixedRestitution<double>(0.4), AllPairs{},
+                   std::move(list), CollisionCounter{});
+    sim.run({.simulated_time = 40e-6});
+    REQUIRE(sim.observer<CollisionCounter>().shot_target == 1);
+    REQUIRE(sim.resolved_target_impacts() == 1);
+    REQUIRE(sim.observer<CollisionCounter>().shot_shot == 1);
+    return velocities_by_id(sim);
+  };
+  const auto fixed = run(0, false), jumped = run(256, true);
+  check_same_velocities(jumped, fixed);
+  CHECK(fixed.at(1).x() < -20);  // struck up and away from the plate
+  CHECK(fixed.at(1).z() > 20);
 }
 
 namespace {
