@@ -70,7 +70,8 @@ double wall_seconds() {
 
 int threads = 1;  ///< --threads: SceneSettings::threads of every run
 
-/// FNV-1a over every shot's id and the bits of its position and velocity, in store order.
+/// FNV-1a over every shot's id and the bits of its position and velocity, in store order:
+/// the particle store, then (with multi-rate stepping) the free shots' ballistic store.
 template <class Sim>
 std::uint64_t state_hash(const Sim& sim) {
   std::uint64_t h = 0xcbf29ce484222325ULL;
@@ -78,16 +79,16 @@ std::uint64_t state_hash(const Sim& sim) {
     const auto* b = static_cast<const unsigned char*>(data);
     for (std::size_t k = 0; k < bytes; ++k) h = (h ^ b[k]) * 0x100000001b3ULL;
   };
-  const auto& store = sim.particles();
-  for (std::size_t i = 0; i < store.size(); ++i) {
-    const auto id = store.id(i);
-    mix(&id, sizeof id);
-    for (int c = 0; c < 3; ++c) {
-      const double x = store.position[i][c], v = store.velocity[i][c];
-      mix(&x, sizeof x);
-      mix(&v, sizeof v);
+  for (const auto* store : {&sim.particles(), &sim.ballistic_particles()})
+    for (std::size_t i = 0; i < store->size(); ++i) {
+      const auto id = store->id(i);
+      mix(&id, sizeof id);
+      for (int c = 0; c < 3; ++c) {
+        const double x = store->position[i][c], v = store->velocity[i][c];
+        mix(&x, sizeof x);
+        mix(&v, sizeof v);
+      }
     }
-  }
   return h;
 }
 
