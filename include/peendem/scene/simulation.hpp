@@ -1738,11 +1738,15 @@ private:
       const Vector3 a = p.at(std::max(p.emission_time, time_), settings_.gravity).position;
       const Vector3 b = p.at(end, settings_.gravity).position;
       const T slack = p.init.radius + T(0.5) * g * h * h;
-      for (std::size_t u = 0; u < n; ++u) {
-        if (active_[u]) continue;
-        const T gap = segment_distance(flight_.position(u), a, b) - radius[u] - slack;
-        if (!(gap > own_reach_[u])) active_[u] = 1;
-      }
+      const T *x = flight_.x[0].data(), *y = flight_.x[1].data(), *z = flight_.x[2].data();
+      detail::scan_in_batches<T>(
+          std::size_t(0), n,
+          [&]<class S>(std::size_t u) {
+            const auto load = [u](const T* q) { return load_lanes<S>(q, u); };
+            const S gap = segment_distance(load(x), load(y), load(z), a, b) - load(radius) - slack;
+            return !(gap > load(own_reach_.data()));  // NaN: active
+          },
+          [&](std::size_t u, bool near) { active_[u] |= near; });
     }
     // Within reach of the target. An analytic wall's test is cheap beside a mispredicted skip
     // of the shots already active, so every shot takes it; a mesh's is not.
@@ -2120,11 +2124,20 @@ private:
     else return -wall.contact(centre, radius).overlap;
   }
 
-  static T segment_distance(const Vector3& x, const Vector3& a, const Vector3& b) noexcept {
+  /// The distance from the point (x, y, z) to the segment from a to b, of T or of an xsimd
+  /// batch of points.
+  template <class S>
+  static S segment_distance(const S& x, const S& y, const S& z, const Vector3& a,
+                            const Vector3& b) noexcept {
+    using std::max, std::min, std::sqrt;
     const Vector3 ab = b - a;
     const T length2 = ab.squaredNorm();
-    const T t = length2 > T(0) ? std::clamp((x - a).dot(ab) / length2, T(0), T(1)) : T(0);
-    return (x - (a + t * ab)).norm();
+    const S ax = x - a.x(), ay = y - a.y(), az = z - a.z();
+    S t(0);  // the fraction of the way from a to b of the nearest point
+    if (length2 > T(0))
+      t = min(max((ax * ab.x() + ay * ab.y() + az * ab.z()) / length2, S(0)), S(1));
+    const S dx = ax - t * ab.x(), dy = ay - t * ab.y(), dz = az - t * ab.z();
+    return sqrt(dx * dx + dy * dy + dz * dz);
   }
 
   /// A shot with a NaN or infinite position fails every domain test: stop with a diagnostic
