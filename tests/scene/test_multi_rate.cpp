@@ -5,8 +5,9 @@
 // certificates serve, and between shots freed while that many were), a blow passed down a
 // row within a macro step, pairs closing head-on from every phase of a macro step, determinism,
 // shots that must wait at the nozzle, the speed cap's diagnostic, the settings' ranges, and
-// ballistic jumps within a macro step against taking every fine step (the kinetic-energy ledger
-// under multi-rate stepping: tests/scene/test_simulation.cpp).
+// ballistic jumps within a macro step against taking every fine step, over resolved contacts
+// and over emissions (the kinetic-energy ledger under multi-rate stepping:
+// tests/scene/test_simulation.cpp).
 #include <doctest/doctest.h>
 
 #include <cmath>
@@ -76,13 +77,18 @@ std::map<std::uint64_t, TargetImpact<double>> free_stream(int substeps, bool jum
   return by_id;
 }
 
-/// Every shot's velocity, free or active, by id.
+/// Every shot's velocity (or position), free or active, by id.
 template <class Sim>
-std::map<std::uint64_t, V3> velocities_by_id(const Sim& sim) {
+std::map<std::uint64_t, V3> velocities_by_id(const Sim& sim, bool positions = false) {
   std::map<std::uint64_t, V3> velocity;
   for (const ParticleStore<double>* store : {&sim.particles(), &sim.ballistic_particles()})
-    for (std::size_t i = 0; i < store->size(); ++i) velocity[store->id(i)] = store->velocity[i];
+    for (std::size_t i = 0; i < store->size(); ++i)
+      velocity[store->id(i)] = positions ? store->position[i] : store->velocity[i];
   return velocity;
+}
+template <class Sim>
+std::map<std::uint64_t, V3> positions_by_id(const Sim& sim) {
+  return velocities_by_id(sim, true);
 }
 
 /// Every shot of `fixed` has the same velocity in `other`, to 1e-9 of 100 m/s (the same shots).
@@ -237,6 +243,78 @@ TEST_CASE("a jump over a resolved contact stops at its release: a shot met soon 
   check_same_velocities(jumped, fixed);
   CHECK(fixed.at(1).x() < -20);  // struck up and away from the plate
   CHECK(fixed.at(1).z() > 20);
+}
+
+TEST_CASE("shots emitted during a jump enter at its end, where their free flight puts them") {
+  // Eight shots emitted 1.1 us apart, 1 mm beside each other, fly down from 15 mm: nothing
+  // can touch in 20 us, so every macro step is one jump and the emissions within it cost no
+  // fine step (jumps that stopped two fine steps before each emission took 35 particle-steps).
+  const auto run = [](int substeps) {
+    std::vector<ScheduledShot<double>> shots;
+    for (int k = 0; k < 8; ++k)
+      shots.push_back(shot_at(V3(1e-3 * k, 0, 15e-3), V3(0, 0, -100), 0.5e-6 + 1.1e-6 * k));
+    const auto settings = nozzle_settings(shots.size(), substeps);
+    Simulation sim(settings, HertzMindlinExact{}, FixedRestitution<double>(0.4), AllPairs{},
+                   ShotList<double>(std::move(shots)), CollisionCounter{});
+    sim.run({.simulated_time = 20e-6});
+    return std::pair(positions_by_id(sim), sim.fine_particle_steps());
+  };
+  const auto [fixed, fixed_steps] = run(0);
+  const auto [jumped, jumped_steps] = run(64);
+  REQUIRE(fixed.size() == 8);
+  REQUIRE(jumped.size() == 8);
+  for (const auto& entry : fixed) {
+    const std::uint64_t id = entry.first;
+    CAPTURE(id);
+    CHECK((jumped.at(id) - entry.second).norm() <= 1e-12);
+  }
+  CHECK(fixed_steps > 1000);
+  CHECK(jumped_steps == 0);
+}
+
+TEST_CASE("a shot emitted into the path of another collides as with fixed stepping") {
+  // A shot rises at 50 m/s towards the emission point of a second one, emitted at 10 us at
+  // 100 m/s down: they touch 0.2 us (3 fine steps) after the emission, in a macro step of 64.
+  // A jump over the emission that left out the emitted shot's path would carry the first one
+  // through the place where the second enters.
+  const auto run = [](int substeps) {
+    const double emitted_at = 10e-6, z_emit = 10e-3, closing = 150 * 0.2e-6;
+    const double z_rising = z_emit - 2 * shot_radius - closing - 50 * emitted_at;
+    ShotList<double> list({shot_at(V3(0, 1e-5, z_rising), V3(0, 0, 50)),
+                           shot_at(V3(0, 0, z_emit), V3(0, 0, -100), emitted_at)});
+    Simulation sim(nozzle_settings(2, substeps), HertzMindlinExact{},
+                   FixedRestitution<double>(0.4), AllPairs{}, std::move(list),
+                   CollisionCounter{});
+    sim.run({.simulated_time = 20e-6});
+    REQUIRE(sim.observer<CollisionCounter>().shot_shot == 1);
+    CHECK(sim.deferred_emissions() == 0);
+    return velocities_by_id(sim);
+  };
+  const auto fixed = run(0), jumped = run(64);
+  REQUIRE(fixed.size() == 2);
+  CHECK(fixed.at(0).z() < 0);  // the rising shot was struck back down
+  check_same_velocities(jumped, fixed);
+}
+
+TEST_CASE("a shot emitted just above the target lands as with fixed stepping") {
+  // Emitted at 5 us, 50 um above the plate at 100 m/s: it touches 0.5 us (8 fine steps) later,
+  // inside a macro step of 64. A jump over the emission that left out its path to the target
+  // would put it into the plate.
+  const auto run = [](int substeps) {
+    ShotList<double> list({shot_at(V3(0, 0, shot_radius + 5e-5), V3(0, 0, -100), 5e-6)});
+    Simulation sim(nozzle_settings(1, substeps), HertzMindlinExact{},
+                   FixedRestitution<double>(0.4), AllPairs{}, std::move(list),
+                   ImpactLog<double>{});
+    sim.run({.simulated_time = 10e-6});
+    const auto& log = sim.observer<ImpactLog<double>>().records();
+    REQUIRE(log.size() == 1);
+    return log[0];
+  };
+  const auto fixed = run(0), jumped = run(64);
+  CHECK(fixed.time == doctest::Approx(5.5e-6).epsilon(1e-9));
+  CHECK(jumped.time == doctest::Approx(fixed.time).epsilon(1e-12).scale(0));
+  CHECK((jumped.rebound_velocity - fixed.rebound_velocity).norm() <= 1e-9 * 100);
+  CHECK(jumped.rebound_velocity.z() == doctest::Approx(40).epsilon(1e-4));  // CoR 0.4
 }
 
 namespace {

@@ -1472,18 +1472,21 @@ private:
   static constexpr std::size_t ballistic_jump_shot_limit = 32;
 
   /// Fine steps the active shots may fly ballistically from now, at most `most`: none while a
-  /// sampled contact is open or a pending shot is due, else up to two steps before the earliest
+  /// sampled contact is open or a shot waits to enter, else up to two steps before the earliest
   /// time any of them could touch the target or another of them (integrate/multi_rate.hpp).
   /// A shot on a resolved contact's trajectory (its samples, not a ballistic path) stays within
   /// a ball about where it is now until its samples run out, which also caps the jump: the
-  /// others' terms with it are their touch with that ball.
+  /// others' terms with it are their touch with that ball. A shot emitted during the jump
+  /// enters at its end (fly_active_ballistically), where its free flight from the emission
+  /// puts it, as it would at the end of the step of its emission: its terms are those of its
+  /// free path, from now (before its emission, the path's extension back: a stricter test).
   ///
   /// The shot or pair whose touch ruled the last jump out is tested first (while the particle
   /// set is the same): it usually rules the next one out alone, and any one term that does
   /// decides the answer (0), so the answer is the one a test of all of them gives.
   std::uint64_t ballistic_jump_steps(std::uint64_t most) const {
-    const std::size_t n = store_.size();
-    if (n > ballistic_jump_shot_limit || !target_.empty() || open_shot_contacts() != 0)
+    const std::size_t n = store_.size(), m = pending_.size();
+    if (n + m > ballistic_jump_shot_limit || !target_.empty() || open_shot_contacts() != 0)
       return 0;
     const T dt = settings_.time_step;
     // travel[i]: for a shot on a resolved trajectory, a bound on its distance from where it
@@ -1505,50 +1508,58 @@ private:
       travel[i] = farthest + T(2) * fastest * dt;
     }
     if (most < 2) return 0;
+    // A pending shot past its emission time waits for room at the emission point (try_enter):
+    // it is tried at every fine step.
+    for (const PendingShot& p : pending_)
+      if (!(p.emission_time > time_)) return 0;
     T horizon = std::numeric_limits<T>::infinity();  // s from now
     // Whether the horizon found so far rules a jump out, by the test at the end: it only
     // shrinks, so the shots and pairs not yet looked at cannot change the answer (0).
     const auto whole_steps = [&] { return std::floor(horizon / dt) - T(2); };  // (or fewer)
     const auto ruled_out = [&] { return !(whole_steps() >= T(2)); };
-    for (const PendingShot& p : pending_) horizon = std::min(horizon, p.emission_time - time_);
-    if (ruled_out()) return 0;
     const T g = settings_.gravity.norm();
     const T margin_fraction = settings_.multi_rate.gap_margin_fraction_of_radius;
-    // The earliest time shot i could touch the target (in contact with it on a resolved
-    // trajectory: never another touch until its samples run out).
-    const auto target_term = [&](std::size_t i) {
-      if (travel[i] >= T(0)) return std::numeric_limits<T>::infinity();
+    // The earliest time a shot at x with velocity v could touch the target (in contact with it
+    // on a resolved trajectory, travel >= 0: never another touch until its samples run out).
+    const auto target_term_of = [&](const Vector3& x, const Vector3& v, T radius, T travel) {
+      if (travel >= T(0)) return std::numeric_limits<T>::infinity();
       return std::visit(
           [&](const auto& wall) {
             using Wall = std::decay_t<decltype(wall)>;
-            const Vector3 x = store_.position[i], v = store_.velocity[i];
-            const T margin = margin_fraction * store_.radius(i);
+            const T margin = margin_fraction * radius;
             if constexpr (std::is_same_v<Wall, Plane<T>> || std::is_same_v<Wall, Box<T>>) {
               // The distance along a straight path to a convex body stays above its tangent;
               // gravity bends the path by g t^2 / 2 at most.
-              const WallContact<T> c = wall.contact(x, store_.radius(i));
+              const WallContact<T> c = wall.contact(x, radius);
               return time_to_close(-c.overlap, -v.dot(c.normal), g, margin);
             } else {
-              return time_to_close(wall_gap(wall, x, store_.radius(i)), v.norm(), g, margin);
+              return time_to_close(wall_gap(wall, x, radius), v.norm(), g, margin);
             }
           },
           settings_.target);
     };
-    // The earliest time shots i and j could touch. With one on a resolved trajectory, the
+    // The earliest time two shots could touch. With one on a resolved trajectory, the
     // other's path (gravity bending it by at most g H^2 / 2 over the jump's H) against the
     // first one's ball; with both, their balls (no relative motion: they overlap now or never).
     const T bend = T(0.5) * g * (T(most) * dt) * (T(most) * dt);
-    const auto pair_term = [&](std::size_t i, std::size_t j) {
-      const T reach = store_.radius(i) + store_.radius(j);
-      const Vector3 dx = store_.position[i] - store_.position[j];
-      if (travel[i] < T(0) && travel[j] < T(0))
-        return touch_time(dx, Vector3(store_.velocity[i] - store_.velocity[j]), reach,
-                          margin_fraction * reach);
-      const Vector3 dv = travel[i] < T(0)   ? Vector3(store_.velocity[i])
-                         : travel[j] < T(0) ? Vector3(-Vector3(store_.velocity[j]))
-                                            : Vector3::Zero();
-      const T balls = std::max(travel[i], T(0)) + std::max(travel[j], T(0)) + bend;
+    const auto pair_term_of = [&](const Vector3& xi, const Vector3& vi, T ri, T travel_i,
+                                  const Vector3& xj, const Vector3& vj, T rj, T travel_j) {
+      const T reach = ri + rj;
+      const Vector3 dx = xi - xj;
+      if (travel_i < T(0) && travel_j < T(0))
+        return touch_time(dx, Vector3(vi - vj), reach, margin_fraction * reach);
+      const Vector3 dv = travel_i < T(0)   ? vi
+                         : travel_j < T(0) ? Vector3(-vj)
+                                           : Vector3::Zero();
+      const T balls = std::max(travel_i, T(0)) + std::max(travel_j, T(0)) + bend;
       return touch_time(dx, dv, reach + balls, margin_fraction * reach);
+    };
+    const auto target_term = [&](std::size_t i) {
+      return target_term_of(store_.position[i], store_.velocity[i], store_.radius(i), travel[i]);
+    };
+    const auto pair_term = [&](std::size_t i, std::size_t j) {
+      return pair_term_of(store_.position[i], store_.velocity[i], store_.radius(i), travel[i],
+                          store_.position[j], store_.velocity[j], store_.radius(j), travel[j]);
     };
     JumpCulprit& culprit = jump_culprit_;
     if (culprit.stamp == store_.changes() && culprit.i < n && culprit.j < n) {
@@ -1576,6 +1587,24 @@ private:
             return 0;
           }
         }
+    // The pending shots' free paths, from now: against the target, the particle store's
+    // shots and each other.
+    for (std::size_t q = 0; q < m; ++q) {
+      const ParticleInit<T> p = pending_[q].at(time_, settings_.gravity);
+      horizon = std::min(horizon, target_term_of(p.position, p.velocity, p.radius, T(-1)));
+      if constexpr (has_shot_shot) {
+        for (std::size_t i = 0; i < n; ++i)
+          horizon = std::min(horizon, pair_term_of(p.position, p.velocity, p.radius, T(-1),
+                                                   store_.position[i], store_.velocity[i],
+                                                   store_.radius(i), travel[i]));
+        for (std::size_t r = q + 1; r < m; ++r) {
+          const ParticleInit<T> o = pending_[r].at(time_, settings_.gravity);
+          horizon = std::min(horizon, pair_term_of(p.position, p.velocity, p.radius, T(-1),
+                                                   o.position, o.velocity, o.radius, T(-1)));
+        }
+      }
+      if (ruled_out()) return 0;
+    }
     const T steps = whole_steps();
     return steps < T(most) ? std::uint64_t(steps) : most;
   }
@@ -1593,8 +1622,8 @@ private:
   /// The ballistic jump: every active shot flies k fine steps in one exact ballistic step (no
   /// sampled contact is open, so the last evaluation's force on each was its weight, and its
   /// torque zero), except that a shot on a resolved contact's trajectory takes its k-th sample
-  /// (ballistic_jump_steps kept k within its samples); observers see the state after it, as
-  /// after a step.
+  /// (ballistic_jump_steps kept k within its samples); the shots emitted meanwhile enter;
+  /// observers see the state after it, as after a step.
   void fly_active_ballistically(std::uint64_t k) {
     const T dt = settings_.time_step;
     fly_ballistically(store_, T(k) * dt);
@@ -1604,6 +1633,7 @@ private:
     time_ = start_time_ + T(steps_) * dt;
     follow_resolved_contacts(std::size_t(k));
     particle_steps_ += k * store_.size();
+    enter_pending();
     remove_outside(store_);
     std::apply([&](auto&... o) { (notify_step(o), ...); }, observers_);
   }
