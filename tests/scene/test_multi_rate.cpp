@@ -245,6 +245,32 @@ TEST_CASE("a jump over a resolved contact stops at its release: a shot met soon 
   CHECK(fixed.at(1).z() > 20);
 }
 
+TEST_CASE("a jump ends early enough for every landing to be resolved, at any phase of a step") {
+  // A shot falls straight onto the plate (the tangent bound of its touch is then exact) with
+  // no gap margin, from heights spread over one fine step's flight: every jump must end a
+  // step or more before the touch, so that the step before it finds the touch ahead and
+  // resolves the contact, as with every step taken.
+  const double dt = 0.2 * rayleigh, speed = 100;
+  for (int phase = 0; phase < 16; ++phase) {
+    CAPTURE(phase);
+    const double z0 = shot_radius + 1e-3 + speed * dt * phase / 16.0;
+    const auto run = [&](int substeps) {
+      ShotList<double> list({shot_at(V3(0, 0, z0), V3(0, 0, -speed))});
+      auto s = nozzle_settings(1, substeps);
+      s.multi_rate.gap_margin_fraction_of_radius = 0;
+      Simulation sim(s, HertzMindlinExact{}, FixedRestitution<double>(0.4), AllPairs{},
+                     std::move(list), ImpactLog<double>{});
+      sim.run({.simulated_time = 15e-6});
+      REQUIRE(sim.observer<ImpactLog<double>>().records().size() == 1);
+      CHECK(sim.resolved_target_impacts() == 1);
+      return sim.observer<ImpactLog<double>>().records()[0];
+    };
+    const auto fixed = run(0), jumped = run(64);
+    CHECK(jumped.time == doctest::Approx(fixed.time).epsilon(1e-12).scale(0));
+    CHECK((jumped.rebound_velocity - fixed.rebound_velocity).norm() <= 1e-9 * speed);
+  }
+}
+
 TEST_CASE("shots emitted during a jump enter at its end, where their free flight puts them") {
   // Eight shots emitted 1.1 us apart, 1 mm beside each other, fly down from 15 mm: nothing
   // can touch in 20 us, so every macro step is one jump and the emissions within it cost no
