@@ -77,18 +77,21 @@ std::map<std::uint64_t, TargetImpact<double>> free_stream(int substeps, bool jum
   return by_id;
 }
 
-/// Every shot's velocity (or position), free or active, by id.
+/// One vector of every shot (its velocity, its position), free or active, by id.
 template <class Sim>
-std::map<std::uint64_t, V3> velocities_by_id(const Sim& sim, bool positions = false) {
-  std::map<std::uint64_t, V3> velocity;
+std::map<std::uint64_t, V3> by_id(const Sim& sim, Vec3Array<double> ParticleStore<double>::*of) {
+  std::map<std::uint64_t, V3> value;
   for (const ParticleStore<double>* store : {&sim.particles(), &sim.ballistic_particles()})
-    for (std::size_t i = 0; i < store->size(); ++i)
-      velocity[store->id(i)] = positions ? store->position[i] : store->velocity[i];
-  return velocity;
+    for (std::size_t i = 0; i < store->size(); ++i) value[store->id(i)] = (store->*of)[i];
+  return value;
+}
+template <class Sim>
+std::map<std::uint64_t, V3> velocities_by_id(const Sim& sim) {
+  return by_id(sim, &ParticleStore<double>::velocity);
 }
 template <class Sim>
 std::map<std::uint64_t, V3> positions_by_id(const Sim& sim) {
-  return velocities_by_id(sim, true);
+  return by_id(sim, &ParticleStore<double>::position);
 }
 
 /// Every shot of `fixed` has the same velocity in `other`, to 1e-9 of 100 m/s (the same shots).
