@@ -134,7 +134,7 @@ TEST_CASE("a free stream: the same impacts as fixed stepping, at the emitted vel
 }
 
 TEST_CASE("ballistic jumps: fewer fine steps, the impacts of the steps they skip") {
-  // The shots near the target fly ballistically up to a fine step before they touch, so
+  // The shots near the target fly ballistically up to two fine steps before they touch, so
   // each contact starts at its own fine step and the log matches the one with every step.
   std::uint64_t with_jumps = 0, without = 0;
   const auto jumped = free_stream(64, true, &with_jumps);

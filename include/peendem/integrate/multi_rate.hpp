@@ -22,8 +22,8 @@
 // them (the free shots cannot reach them within h). The scene takes the earliest time any of
 // them could touch the target (a lower bound: for a plane or a box the distance along the path
 // is convex, so it stays above its tangent; other targets are bounded by |v|) or another active
-// shot (exact: their relative motion is linear), and flies them ballistically up to a fine
-// step before it; the fine steps resume there, so a contact starts at the fine step it would
+// shot (exact: their relative motion is linear), and flies them ballistically up to two fine
+// steps before it; the fine steps resume there, so a contact starts at the fine step it would
 // start at with every step taken, and a resolved contact is found one step ahead as usual. A
 // shot emitted during a jump enters at its end where its free flight from the emission puts it
 // (the jump tests its path too, from the jump's start); with every step taken it would enter at

@@ -1472,10 +1472,8 @@ private:
   static constexpr std::size_t ballistic_jump_shot_limit = 32;
 
   /// Fine steps the active shots may fly ballistically from now, at most `most`: none while a
-  /// sampled contact is open or a shot waits to enter, else up to a step before the earliest
+  /// sampled contact is open or a shot waits to enter, else up to two steps before the earliest
   /// time any of them could touch the target or another of them (integrate/multi_rate.hpp).
-  /// The fine step from there finds a touch within the step after it ahead, as every step does
-  /// (resolve_new_target_contacts).
   /// A shot on a resolved contact's trajectory (its samples, not a ballistic path) stays within
   /// a ball about where it is now until its samples run out, which also caps the jump: the
   /// others' terms with it are their touch with that ball. A shot emitted during the jump
@@ -1517,7 +1515,7 @@ private:
     T horizon = std::numeric_limits<T>::infinity();  // s from now
     // Whether the horizon found so far rules a jump out, by the test at the end: it only
     // shrinks, so the shots and pairs not yet looked at cannot change the answer (0).
-    const auto whole_steps = [&] { return std::floor(horizon / dt) - T(1); };  // (or fewer)
+    const auto whole_steps = [&] { return std::floor(horizon / dt) - T(2); };  // (or fewer)
     const auto ruled_out = [&] { return !(whole_steps() >= T(2)); };
     const T g = settings_.gravity.norm();
     const T margin_fraction = settings_.multi_rate.gap_margin_fraction_of_radius;
