@@ -524,6 +524,34 @@ TEST_CASE("a shot emitted into the place of another waits there until it is clea
   }
 }
 
+TEST_CASE("a macro step that begins inside a collision lets the struck shot outrun both") {
+  // A shot at 100 m/s strikes a resting one head-on, far from the target, in macro steps of
+  // 32 fine steps, from gaps spread over one macro step's flight: some macro steps begin with
+  // both below 76 m/s, and the struck one leaves at 95 (shot-shot CoR 0.9), above 1.25 times
+  // either (a cap from the speeds at the macro step's start alone stopped such runs). The cap
+  // counts what the contact began with, so each run goes on, with fixed stepping's velocities.
+  const double macro_flight = 100 * 32 * 0.2 * rayleigh;
+  for (int phase = 0; phase < 16; ++phase) {
+    CAPTURE(phase);
+    const double gap = 1e-4 + macro_flight * phase / 16.0;
+    const auto run = [gap](int substeps) {
+      ShotList<double> list({shot_at(V3(0, 0, 10e-3), V3(100, 0, 0)),
+                             shot_at(V3(2 * shot_radius + gap, 0, 10e-3), V3::Zero())});
+      auto s = nozzle_settings(2, substeps);
+      s.shot_shot_restitution = 0.9;
+      Simulation sim(s, HertzMindlinExact{}, FixedRestitution<double>(0.4), AllPairs{},
+                     std::move(list), CollisionCounter{});
+      sim.run({.simulated_time = 10e-6});
+      REQUIRE(sim.observer<CollisionCounter>().shot_shot == 1);
+      return velocities_by_id(sim);
+    };
+    const auto fixed = run(0), multi = run(32);
+    REQUIRE(fixed.size() == 2);
+    CHECK(fixed.at(1).x() == doctest::Approx(95).epsilon(1e-2));  // 100 (1 + 0.9) / 2, sampled
+    check_same_velocities(multi, fixed);
+  }
+}
+
 TEST_CASE("a shot struck above the speed cap stops the run with a diagnostic") {
   // A paper shot at 100 m/s hits one of half its radius (an eighth of its mass) at rest: that
   // one leaves at about (1 + e) 100 / (1 + 1/8) = 133 m/s, above 1.25 x the fastest shot.

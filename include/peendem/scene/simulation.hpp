@@ -238,12 +238,17 @@ public:
         p.for_each_possible_contact_in(s, std::size_t(0), std::size_t(0), visit);
       };
 
+  /// What an episode keeps of its start. `kinetic_energy`: its shots' kinetic energy when it
+  /// began (J), before any of its force: with the other episodes it is linked with, a bound on
+  /// the energy it can give a shot (multi-rate stepping's speed cap).
   struct TargetStart {
     TargetImpact<T> impact;
+    T kinetic_energy = T(0);
   };
   struct PairStart {
     T time = T(0);
     T normal_speed = T(0);
+    T kinetic_energy = T(0);
   };
   using TargetEpisode = detail::ContactEpisode<T, Law, TargetStart>;
   using PairEpisode = detail::ContactEpisode<T, Law, PairStart>;
@@ -1376,6 +1381,7 @@ private:
   void start_target_episode(TargetEpisode& e, std::size_t i, const Vector3& v,
                             const WallContact<T>& contact) {
     e.extra.impact = describe_impact(i, v, contact, time_);
+    e.extra.kinetic_energy = store_.kinetic_energy(i);
     const TargetImpact<T>& r = e.extra.impact;
     e.coefficients = law_.coefficients(target_pair(i), double(r.normal_restitution),
                                        double(r.tangential_restitution),
@@ -1741,6 +1747,7 @@ private:
     }
     for (std::size_t u = 0; u < n; ++u) v_max = std::max(v_max, speed_[u]);
     for (const PendingShot& p : pending_) v_max = std::max(v_max, p.init.velocity.norm());
+    v_max = std::max(v_max, contact_speed_bound(h));
     const T v_cap = mr.speed_margin * v_max;
     own_reach_.resize(n);
     cap_reach_.resize(n);
@@ -1834,6 +1841,66 @@ private:
         e.index_j = std::uint32_t(store_.index_of(e.id_j));
       }
     return v_cap;
+  }
+
+  /// The fastest any shot in an open contact can move within the coming macro step of length h
+  /// (m/s), however the contact plays out: a contact taken in the middle gives a shot more
+  /// speed than any shot has now (a struck shot gains what its striker, slowed already, loses
+  /// still). The shots linked by open sampled contacts (shot-target and shot-shot episodes)
+  /// share at most the kinetic energy their episodes began with (the contacts dissipate and
+  /// the target is at rest), so each moves at most at sqrt(2 E / m) with E that sum and m
+  /// the least mass among them, plus g h; a resolved contact's shot, at most at the fastest
+  /// of its samples to come and its release.
+  T contact_speed_bound(T h) {
+    T bound = T(0);
+    for (const auto& [id, c] : resolved_) {
+      bound = std::max(bound, c.after.velocity.norm());
+      for (std::size_t k = c.next; k < c.samples.size(); ++k)
+        bound = std::max(bound, c.samples[k].velocity.norm());
+    }
+    if (target_.empty() && open_shot_contacts() == 0) return bound;
+    // Linked shots (union-find over the particle store's indices, roots carrying the sums).
+    const std::size_t na = store_.size();
+    link_root_.resize(na);
+    link_energy_.assign(na, T(0));
+    link_mass_.assign(na, std::numeric_limits<T>::infinity());
+    for (std::size_t i = 0; i < na; ++i) link_root_[i] = std::uint32_t(i);
+    const auto root = [&](std::uint32_t i) {
+      while (link_root_[i] != i) i = link_root_[i] = link_root_[link_root_[i]];
+      return i;
+    };
+    const auto add = [&](std::size_t i, T energy) {
+      const std::uint32_t r = root(std::uint32_t(i));
+      link_energy_[r] += energy;
+      link_mass_[r] = std::min(link_mass_[r], store_.mass(i));
+    };
+    std::vector<std::uint32_t>& linked = linked_shots_;
+    linked.clear();
+    for (const auto& [key, e] : target_)
+      if (const std::size_t i = store_.index_of(key.lo); i < na) {
+        add(i, e.extra.kinetic_energy);
+        linked.push_back(std::uint32_t(i));
+      }
+    if constexpr (has_shot_shot)
+      for (const auto& [key, e] : shot_) {
+        const std::size_t i = store_.index_of(key.lo), j = store_.index_of(key.hi);
+        if (i >= na || j >= na) continue;
+        const std::uint32_t ri = root(std::uint32_t(i)), rj = root(std::uint32_t(j));
+        if (ri != rj) {  // merge j's set into i's
+          link_root_[rj] = ri;
+          link_energy_[ri] += link_energy_[rj];
+          link_mass_[ri] = std::min(link_mass_[ri], link_mass_[rj]);
+        }
+        add(i, e.extra.kinetic_energy);
+        add(j, T(0));
+        linked.push_back(std::uint32_t(i));
+      }
+    const T g = settings_.gravity.norm();
+    for (const std::uint32_t i : linked) {
+      const std::uint32_t r = root(i);
+      bound = std::max(bound, std::sqrt(T(2) * link_energy_[r] / link_mass_[r]) + g * h);
+    }
+    return bound;
   }
 
   /// Marks both shots of every pair that could touch within the macro step, closed over
@@ -2433,6 +2500,10 @@ private:
       const std::size_t i = store_.index_of(id);
       TargetEpisode& e = target_[TargetKey{id, 0}];
       e.extra.impact = it->second.impact;
+      // What it can still give: the shot's kinetic energy now and the energy stored in the
+      // contact, at most the translational energy it came in with.
+      e.extra.kinetic_energy = T(0.5) * store_.mass(i) * e.extra.impact.velocity.squaredNorm() +
+                               store_.kinetic_energy(i);
       e.work = it->second.work;
       e.peak_normal_force = T(0);
       e.steps_in_contact = std::uint32_t(it->second.next);
@@ -2447,6 +2518,7 @@ private:
   void start_pair_episode(PairEpisode& e, std::uint32_t i, std::uint32_t j, T approach) {
     e.extra.time = time_;
     e.extra.normal_speed = approach;
+    e.extra.kinetic_energy = store_.kinetic_energy(i) + store_.kinetic_energy(j);
     const auto& m = settings_.shot_material;
     const PairProperties<T> p =
         sphere_sphere(m, store_.radius(i), store_.mass(i), m, store_.radius(j), store_.mass(j));
@@ -2518,6 +2590,8 @@ private:
   std::vector<T> speed_, own_reach_, cap_reach_;
   std::vector<unsigned char> active_;
   FlightArrays flight_;  ///< sort_active's copy of the shots in flight
+  std::vector<std::uint32_t> link_root_, linked_shots_;  ///< contact_speed_bound's sets
+  std::vector<T> link_energy_, link_mass_;
   std::vector<T> wall_gap_;  ///< sort_active's gaps of those shots to a Box target
   // activate_close_pairs: the free shots' certificates (as ballistic_, absent without pairs),
   // those of the shots turning free (by particle-store index), and its work arrays.
