@@ -1850,13 +1850,15 @@ private:
   /// share at most the kinetic energy their episodes began with (the contacts dissipate and
   /// the target is at rest), so each moves at most at sqrt(2 E / m) with E that sum and m
   /// the least mass among them, plus g h; a resolved contact's shot, at most at the fastest
-  /// of its samples to come and its release.
+  /// of its samples to come and its release, plus g h.
   T contact_speed_bound(T h) {
+    const T g = settings_.gravity.norm();
     T bound = T(0);
     for (const auto& [id, c] : resolved_) {
-      bound = std::max(bound, c.after.velocity.norm());
+      T fastest = c.after.velocity.norm();
       for (std::size_t k = c.next; k < c.samples.size(); ++k)
-        bound = std::max(bound, c.samples[k].velocity.norm());
+        fastest = std::max(fastest, c.samples[k].velocity.norm());
+      bound = std::max(bound, fastest + g * h);
     }
     if (target_.empty() && open_shot_contacts() == 0) return bound;
     // Linked shots (union-find over the particle store's indices, roots carrying the sums).
@@ -1895,7 +1897,6 @@ private:
         add(j, T(0));
         linked.push_back(std::uint32_t(i));
       }
-    const T g = settings_.gravity.norm();
     for (const std::uint32_t i : linked) {
       const std::uint32_t r = root(i);
       bound = std::max(bound, std::sqrt(T(2) * link_energy_[r] / link_mass_[r]) + g * h);
